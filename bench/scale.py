@@ -55,9 +55,10 @@ def _timed(todo, jobs=1, scheduler=None):
     bad = [r["case"] for r in rows if not r["converged"]]
     if len(rows) != len(todo) or bad:
         raise RuntimeError(f"cases not solved: {bad or 'missing rows'}")
+    solver = sum(r["wall_s"] for r in rows) / len(rows)
     sent = sum(len(pickle.dumps(case_payload(c, f))) for c, f in todo) / len(todo)
     back = sum(len(pickle.dumps(r)) for _, r in results) / len(results)
-    return wall, sent, back
+    return wall, solver, sent, back
 
 
 def _grasp_payload_bytes(out_dir, n, mesh_size_mm):
@@ -74,14 +75,18 @@ def _grasp_payload_bytes(out_dir, n, mesh_size_mm):
 
 def _grasp_walls(tmp, n, mesh_size_mm, jobs, address):
     """Seconds per real grasp case through `run_matrix` itself, the three ways."""
+    import pandas as pd
+
     from gripcomfort.pipeline import run_matrix
 
     m, ids, _, _ = _grasp_payload_bytes(tmp / "render", n, mesh_size_mm)
     out = {}
     for way, kw in (("serial", {}), ("processes", {"jobs": jobs}), ("dask", {"scheduler": address})):
         t0 = time.perf_counter()
-        run_matrix(m, tmp / f"grasp_{way}", case_ids=ids, progress=lambda s: None, **kw)
+        path = run_matrix(m, tmp / f"grasp_{way}", case_ids=ids, progress=lambda s: None, **kw)
         out[f"scale_grasp_{way}_s_per_case"] = (time.perf_counter() - t0) / n
+        # the solver's own time per case: a rise under Dask is contention, not dispatch
+        out[f"scale_grasp_{way}_solver_s_per_case"] = float(pd.read_csv(path)["wall_s"].mean())
     out["scale_grasp_dask_overhead_s_per_case"] = (out["scale_grasp_dask_s_per_case"]
                                                    - out["scale_grasp_processes_s_per_case"])
     return out
@@ -99,8 +104,8 @@ def bench_scale(cases=8, jobs=2, grasp_cases=0, mesh_size_mm=12.0):
         ways = {w: _cube_cases(tmp / w, cases)
                 for w in ("warmup", "serial", "processes", "dask_cold", "dask_warm")}
         _timed(ways["warmup"][:1])            # imports and numba cache loads, not timed
-        wall = {"serial": _timed(ways["serial"])[0],
-                "processes": _timed(ways["processes"], jobs=jobs)[0]}
+        timed = {"serial": _timed(ways["serial"]),
+                 "processes": _timed(ways["processes"], jobs=jobs)}
 
         t0 = time.perf_counter()
         cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
@@ -110,8 +115,8 @@ def bench_scale(cases=8, jobs=2, grasp_cases=0, mesh_size_mm=12.0):
                 client.wait_for_workers(jobs)
             out["scale_cluster_start_s"] = time.perf_counter() - t0
             address = cluster.scheduler_address
-            wall["dask_cold"] = _timed(ways["dask_cold"], scheduler=address)[0]
-            wall["dask_warm"], sent, back = _timed(ways["dask_warm"], scheduler=address)
+            timed["dask_cold"] = _timed(ways["dask_cold"], scheduler=address)
+            timed["dask_warm"] = _timed(ways["dask_warm"], scheduler=address)
             if grasp_cases:
                 out.update(_grasp_walls(tmp, grasp_cases, mesh_size_mm, jobs, address))
         finally:
@@ -119,12 +124,13 @@ def bench_scale(cases=8, jobs=2, grasp_cases=0, mesh_size_mm=12.0):
             cluster.close()
             out["scale_cluster_stop_s"] = time.perf_counter() - t0
 
-        for way, seconds in wall.items():
+        for way, (seconds, solver, _, _) in timed.items():
             out[f"scale_{way}_s_per_case"] = seconds / cases
+            out[f"scale_{way}_solver_s_per_case"] = solver
         for kind in ("cold", "warm"):
             out[f"scale_dask_{kind}_overhead_s_per_case"] = (
-                (wall[f"dask_{kind}"] - wall["processes"]) / cases)
-        out["scale_cube_payload_bytes"], out["scale_cube_result_bytes"] = sent, back
+                (timed[f"dask_{kind}"][0] - timed["processes"][0]) / cases)
+        out["scale_cube_payload_bytes"], out["scale_cube_result_bytes"] = timed["dask_warm"][2:]
         _, _, grasp_bytes, mesh_bytes = _grasp_payload_bytes(tmp / "sizes", min(cases, 4),
                                                              mesh_size_mm)
         out["scale_grasp_payload_bytes"] = grasp_bytes
