@@ -81,7 +81,8 @@ def _grasp_walls(tmp, n, mesh_size_mm, jobs, address):
 
     m, ids, _, _ = _grasp_payload_bytes(tmp / "render", n, mesh_size_mm)
     out = {}
-    for way, kw in (("serial", {}), ("processes", {"jobs": jobs}), ("dask", {"scheduler": address})):
+    ways = (("serial", {}), ("processes", {"jobs": jobs}), ("dask", {"scheduler": address}))
+    for way, kw in ways:
         t0 = time.perf_counter()
         path = run_matrix(m, tmp / f"grasp_{way}", case_ids=ids, progress=lambda s: None, **kw)
         out[f"scale_grasp_{way}_s_per_case"] = (time.perf_counter() - t0) / n
