@@ -27,8 +27,10 @@ PARAMETERS = {
     "skin_thickness_mm": 1.0,
     "torque_scale": 1.0,
     "mesh_size_mm": 5.0,
+    "start_posture": "flat",   # or "pregrasp": the hand re-posed round the handle (hand/pregrasp.py)
 }
 FAT_MODELS = ("two_term_kpa", "printed")
+START_POSTURES = ("flat", "pregrasp")
 MAX_TOML_BYTES = 2**20  # matrix and model files are a few kB
 MAX_CASES = 100_000  # cases one matrix may cross (the paper's has 60)
 
@@ -265,6 +267,9 @@ def _check_parameters(params, fail):
                 fail(f"{key}: expected a finite number, got {value!r}", key)
             if value < 0 or (value == 0 and key not in ("friction_object", "friction_skin")):
                 fail(f"{key}: expected a positive number, got {value!r}", key)
+    if params["start_posture"] not in START_POSTURES:
+        fail(f"start_posture: unknown {params['start_posture']!r}; expected one of "
+             f"{', '.join(START_POSTURES)}", "start_posture")
     if not isinstance(params["fat_model"], str) or params["fat_model"] not in FAT_MODELS:
         fail(f"fat_model: unknown {params['fat_model']!r}; expected one of "
              f"{', '.join(FAT_MODELS)}", "fat_model")

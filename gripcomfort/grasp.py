@@ -58,9 +58,10 @@ class CaseDeck:
     mesh_name: str      # include file name, e.g. hand_p50_h5.inc
 
 
-def hand_mesh_name(hand_label, mesh_size_mm):
-    """'hand_p50_h5.inc', 'hand_p5_h7p5.inc'."""
-    return f"hand_{hand_label}_h{mesh_size_mm:g}".replace(".", "p") + ".inc"
+def hand_mesh_name(hand_label, mesh_size_mm, pose=None):
+    """'hand_p50_h5.inc', 'hand_p5_h7p5.inc'; a re-posed hand: 'hand_p50_h5_D40-middle.inc'."""
+    name = f"hand_{hand_label}_h{mesh_size_mm:g}".replace(".", "p")
+    return name + (f"_{pose}" if pose else "") + ".inc"
 
 
 def _frame(axis):
@@ -259,6 +260,8 @@ def build_case(condition, hand, obj, torques):
               f"hand {condition.hand} torque set {condition.subject} thumb {condition.thumb} "
               f"diameter {condition.diameter_mm:g} mm torque factor {condition.torque_scale:g}",
               f"fat model {p['fat_model']} (Table 4 reading)",
+              "reference posture " + ("flat" if not hand.rest_angles else "pre-grasp " + ", ".join(
+                  f"{k} {v:.0f}" for k, v in sorted(hand.rest_angles.items()))),
               "overrides " + (", ".join(f"{k}={v}" for k, v in sorted(condition.overrides.items()))
                               or "none")]
     engine = [
@@ -270,8 +273,8 @@ def build_case(condition, hand, obj, torques):
     ]
     deck = Deck(name=condition.case_id, node_ids=obj_node_ids, node_x=obj_node_x,
                 elements=obj_elements, cards=cards, engine=engine, header=header)
-    return CaseDeck(condition.case_id, deck, mesh, hand_mesh_name(condition.hand,
-                                                                 condition.mesh_size_mm))
+    return CaseDeck(condition.case_id, deck, mesh,
+                    hand_mesh_name(condition.hand, condition.mesh_size_mm, hand.pose_label))
 
 
 def deck_hash(paths):

@@ -422,12 +422,14 @@ def seat_cylinder(obj, skin_x, gap_mm=0.5):
 PLACEMENT = {"incline_deg": 10.0, "grasp_offset": 0.15, "seat_gap_mm": 0.5}
 
 
-def place_for_grasp(obj, hand, diameter_mm, spec=None):
+def place_for_grasp(obj, hand, diameter_mm, spec=None, seat_on_palm=False):
     """Place `obj` in the palm of `hand` for a power grip (the render stage's placement).
 
     The axis crosses the palm at `incline_deg`, proximal of the MCP line by `grasp_offset` · D
     (`grasp_x`), over the middle of the distal palm; a cylinder is then seated `seat_gap_mm`
-    clear of the skin. `spec` (a matrix [object] table) may override any key of `PLACEMENT`.
+    clear of the skin (with `seat_on_palm`, of the skin without the thumb's, which the
+    pre-grasp posture lifts round the handle). `spec` (a matrix [object] table) may override
+    any key of `PLACEMENT`.
     """
     p = dict(PLACEMENT)
     p.update({k: float(v) for k, v in (spec or {}).items() if k in PLACEMENT})
@@ -435,6 +437,15 @@ def place_for_grasp(obj, hand, diameter_mm, spec=None):
     where["x_contact"] = grasp_x(hand, diameter_mm, p["grasp_offset"])
     obj = place_in_palm(obj, incline_deg=p["incline_deg"], **where)
     if obj.cylinder is not None:
-        obj = seat_cylinder(obj, np.asarray(hand.node_x)[np.unique(hand.skin_tris)],
-                            p["seat_gap_mm"])
+        skin = palm_skin_nodes(hand) if seat_on_palm else np.unique(hand.skin_tris)
+        obj = seat_cylinder(obj, np.asarray(hand.node_x)[skin], p["seat_gap_mm"])
     return obj
+
+
+def palm_skin_nodes(hand):
+    """Skin nodes of the hand without the thumb's (nearest bone not a thumb bone): what a handle
+    is seated on in the pre-grasp posture (hand/pregrasp.py), which lifts the thumb round it."""
+    skin = np.unique(hand.skin_tris)
+    nearest = np.argmin(hand.geometry.bone_sdf(np.asarray(hand.node_x)[skin]), axis=1)
+    thumb = [b for b, name in enumerate(hand.bones) if name.startswith("thumb")]
+    return skin[~np.isin(nearest, thumb)]

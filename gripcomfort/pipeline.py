@@ -59,10 +59,10 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
     from gripcomfort import objects, torques
     from gripcomfort.deck.render import render
     from gripcomfort.grasp import build_case
-    from gripcomfort.hand import build_hand
+    from gripcomfort.hand import build_hand, pregrasp
 
     out_dir = Path(out_dir)
-    hands, out = {}, []
+    hands, poses, out = {}, {}, []
     for cond in matrix.conditions(case_ids):
         key = (cond.hand, cond.mesh_size_mm)
         if key not in hands:
@@ -70,12 +70,32 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
                 progress(f"building hand {cond.hand} at {cond.mesh_size_mm:g} mm")
             d = TABLE1[cond.hand]
             hand = build_hand((d.palm_length, d.finger_length, d.breadth), cond.mesh_size_mm)
-            hands[key] = (hand, torques.HandChain.from_skeleton(hand))
-        hand, chain = hands[key]
+            hands[key] = (hand, torques.HandChain.from_skeleton(hand), pregrasp.blend_weights(hand))
+        hand, chain, weights = hands[key]
         obj = objects.object_for(cond)
-        obj = objects.place_for_grasp(obj, hand, cond.diameter_mm, cond.object_spec)
+        pre = cond.parameters["start_posture"] == "pregrasp" and obj.cylinder is not None
+        obj = objects.place_for_grasp(obj, hand, cond.diameter_mm, cond.object_spec,
+                                      seat_on_palm=pre)
+        if pre:
+            # re-posed round the handle (hand/pregrasp.py)
+            pkey = key + (cond.diameter_mm,)
+            if pkey not in poses:
+                if progress:
+                    progress(f"posing hand {cond.hand} round the {cond.diameter_mm:g} mm handle")
+                try:
+                    angles = pregrasp.pregrasp_angles(hand, obj.cylinder, pregrasp.START_THUMB,
+                                                      weights=weights)
+                    poses[pkey] = pregrasp.posed(hand, angles, weights,
+                                                 label=f"D{cond.diameter_mm:g}")
+                except ValueError as exc:
+                    raise InputError(f"start_posture pregrasp: hand {cond.hand} round the "
+                                     f"{cond.diameter_mm:g} mm handle at {cond.mesh_size_mm:g} mm: "
+                                     f"{exc}; use start_posture=flat") from None
+            grasp_hand = poses[pkey]
+        else:
+            grasp_hand = hand
         tau = torques.condition_torques(cond, TABLE1[cond.hand], chain=chain)
-        case = build_case(cond, hand, obj, tau)
+        case = build_case(cond, grasp_hand, obj, tau)
         files = case_files(out_dir, cond.case_id, case.mesh_name)
         render(case.deck, files.directory, cond.case_id,
                mesh_include=f"../../meshes/{case.mesh_name}", shared_mesh=case.mesh)

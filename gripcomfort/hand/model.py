@@ -58,6 +58,8 @@ class HandModel:
     cut_nodes: np.ndarray = None  # skin nodes on the flat wrist cut (held fixed with the carpals)
     skeleton: Skeleton = None
     geometry: HandGeometry = None
+    rest_angles: dict = None  # joint angles (deg) of the reference posture; None = flat
+    pose_label: str = None    # names a re-posed reference (hand/pregrasp.py) in file names
 
     def counts(self):
         """Element and node counts per part, Table 2 layout."""

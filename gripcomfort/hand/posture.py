@@ -78,23 +78,31 @@ def bone_transforms(joints, bones, angles):
     return R, t
 
 
+def blend_weights(model):
+    """(n, n_bones) linear-blend-skinning weights: 1/(distance to bone + 1 mm)^4, normalised."""
+    D = np.clip(model.geometry.bone_sdf(model.node_x), 0.0, None)
+    w = 1.0 / (D + 1.0) ** 4
+    return w / w.sum(axis=1, keepdims=True)
+
+
+def blend(model, weights, R, t):
+    """Node positions under bone transforms R, t: bone nodes rigidly, the rest blended."""
+    X = model.node_x
+    out = np.zeros_like(X)
+    for b, name in enumerate(model.bones):
+        out += weights[:, b:b + 1] * (X @ R[name].T + t[name])
+    for b, name in enumerate(model.bones):
+        idx = model.bone_nodes[b]
+        out[idx] = X[idx] @ R[name].T + t[name]
+    return out
+
+
 def pose_nodes(model, angles):
     """Node positions in a posture: bone nodes rigidly, the rest by linear blend skinning.
 
     For pictures only: linear blend skinning inverts some fat elements at flexed joints (a few
-    in the open posture, ~2 % at MCP 60 / PIP 80 / DIP 40). The solver moves bones through its
-    own joints and the fat follows by mechanics.
+    in the open posture, ~2 % at MCP 60 / PIP 80 / DIP 40); hand/pregrasp.py untangles them
+    when a posture becomes a mesh's reference.
     """
-    X = model.node_x
     R, t = bone_transforms(model.joints, model.bones, angles)
-    nb = len(model.bones)
-    D = np.clip(model.geometry.bone_sdf(X), 0.0, None)  # distance to each bone
-    w = 1.0 / (D + 1.0) ** 4
-    w /= w.sum(axis=1, keepdims=True)
-    out = np.zeros_like(X)
-    for b, name in enumerate(model.bones):
-        out += w[:, b:b + 1] * (X @ R[name].T + t[name])
-    for b, name in enumerate(model.bones[:nb]):
-        idx = model.bone_nodes[b]
-        out[idx] = X[idx] @ R[name].T + t[name]
-    return out
+    return blend(model, blend_weights(model), R, t)

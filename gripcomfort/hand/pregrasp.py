@@ -1,0 +1,313 @@
+"""The pre-grasp posture: the hand re-posed, stress-free, a few millimetres clear of the object.
+
+Why: the hand is meshed flat (that is where Table 1's dimensions are measured), but a flat hand
+closed by the paper's joint torques does not wrap a cylinder. Bending the fat of a flat hand
+round 50-90 deg of flexion costs more torque than the contact takes: measured on the 8 mm p50
+hand, the MCPs resist ~1100 N·mm/rad and flex only 12-16 deg at the estimated torques, and
+magnified torques overload the palm before a fingertip touches (issue 8). The paper's torque
+estimate assumes the opposite — every joint torque is balanced by contact forces at the final
+posture — which holds for a model whose tissue is unstressed near that posture, as a posed
+(Poser) hand model is. So each case's hand is re-posed into the posture a hand takes just
+before it closes on the object: every digit curled, joint by joint from proximal to distal,
+until its skin is `gap_mm` from the object (the thumb also from the fingers). That posture is
+the mesh's reference (zero stress); the joint torques then close the last millimetres and press.
+One posture per hand and diameter; the thumb starts between index and middle and its CM torques
+turn it to the case's position, as in the paper.
+
+Opt-in (`--set start_posture=pregrasp`; the default stays "flat") because it is not yet robust.
+Measured at 8 mm: D60-p50-M1-middle converges with all five distal pads touching (flat: none),
+but the thumb ends over the index, penetration is 0.83 mm and the index pad's force sits on one
+node; re-posing the p95 hand round the 40 mm handle crushes 71 fat elements and is refused.
+
+The re-posing is linear blend skinning (bone nodes rigid, fat and skin blended by distance to
+the bones), then an untangling (Escobar et al. 2003) of the few fat elements it would invert.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+
+from gripcomfort.hand.posture import THUMB_POSITIONS, blend, blend_weights, bone_transforms
+from gripcomfort.hand.skeleton import FINGERS, Joint
+
+# One start posture of the thumb for every thumb position (between index and middle): its CM
+# torques (torques.thumb_cm_torques) turn it to the case's position, as in the paper.
+START_THUMB = "index_middle"
+GAP_MM = 3.0          # skin to object (and thumb to finger) clearance of the pre-grasp posture
+STEP_DEG = 1.0        # closing increment of the joint-by-joint search
+CREASE_MM = 12.0      # skin this close to a joint centre is its flexion crease
+TOUCH_MM = 0.5        # the crease (and the thumb base) may come this close to the object
+# Thumb CM angles searched (deg). Small: blending the thenar through larger CM turns crushes
+# elements that the untangling cannot recover; the CM torques turn it further.
+THUMB_GRID_Y = (0.0, 10.0, 20.0, 30.0)
+THUMB_GRID_Z = (-20.0, -10.0, 0.0, 10.0, 20.0, 30.0)
+# Flexion caps of the search (deg): short of the anatomical limits, where a real grip stops.
+CAPS = {"mcp": 70.0, "pip": 80.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
+MIN_VOLUME_RATIO = 0.01  # a re-posed fat element keeps at least this share of its rest volume
+POSE_STEPS = 2         # re-posing increments
+RINGS = 4              # element rings round the distorted ones that the untangling moves
+ATTEMPTS = 3           # a pose that crushes more is retried with its angles times BACK_OFF
+BACK_OFF = 0.85
+MAX_DROPPED = 0.01     # at most this share of the fat elements may be dropped (see `posed`)
+
+
+def tet_volumes(x, tets):
+    a, b, c, d = (x[tets[:, k]] for k in range(4))
+    return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
+
+
+def _untangle(model, x, delta=0.05, kappa=1.0, max_iter=300):
+    """Relax the fat and skin nodes of a blended pose into a valid mesh.
+
+    Blending crushes or inverts ~1 % of the fat elements at flexed joints. The free nodes (not
+    on a bone, not on the wrist cut) are moved to minimise the untangling energy of Escobar et
+    al. (2003), per element V0 [|F|² / (3 h^(2/3)) + κ (h − 1)² / 2] with F the deformation
+    gradient from the flat mesh and h = (J + sqrt(J² + 4δ²)) / 2 a regularised det F that stays
+    positive for inverted elements (so the energy is finite and pulls them back out), by
+    L-BFGS (scipy) from the blended positions. Returns (x, count of elements still below
+    `MIN_VOLUME_RATIO` of their rest volume).
+    """
+    from scipy.optimize import minimize
+
+    X0 = model.node_x
+    x = np.array(x, float)
+    fixed = np.zeros(len(x), bool)
+    for idx in model.bone_nodes:
+        fixed[np.asarray(idx)] = True
+    if model.cut_nodes is not None:
+        fixed[np.asarray(model.cut_nodes)] = True
+    # only the neighbourhood of the distorted elements moves: RINGS element rings round them
+    all_tets = model.fat_tets
+    ratio = tet_volumes(x, all_tets) / tet_volumes(X0, all_tets)
+    near = np.zeros(len(x), bool)
+    near[all_tets[ratio < 0.5].ravel()] = True
+    if not near.any():
+        return x, 0
+    for _ in range(RINGS):
+        near[all_tets[near[all_tets].any(axis=1)].ravel()] = True
+    # skin nodes keep their blended place unless an element of theirs is crushed: that place is
+    # what the closing search checked against the object
+    crushed = np.zeros(len(x), bool)
+    crushed[all_tets[ratio < MIN_VOLUME_RATIO].ravel()] = True
+    skin = np.zeros(len(x), bool)
+    skin[np.unique(model.skin_tris)] = True
+    free = np.flatnonzero(near & ~fixed & (~skin | crushed))
+    tets = all_tets[near[all_tets].any(axis=1)]
+    Dm = np.stack([X0[tets[:, k]] - X0[tets[:, 0]] for k in (1, 2, 3)], axis=2)
+    Dinv = np.linalg.inv(Dm)
+    V0 = np.abs(np.linalg.det(Dm)) / 6.0
+
+    def energy(z):
+        x[free] = z.reshape(-1, 3)
+        Ds = np.stack([x[tets[:, k]] - x[tets[:, 0]] for k in (1, 2, 3)], axis=2)
+        F = Ds @ Dinv
+        a, b, c = F[:, :, 0], F[:, :, 1], F[:, :, 2]
+        cof = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=2)
+        J = np.einsum("ij,ij->i", a, cof[:, :, 0])
+        root = np.sqrt(J * J + 4.0 * delta * delta)
+        h = 0.5 * (J + root)
+        dh = 0.5 * (1.0 + J / root)
+        f1 = np.einsum("ijk,ijk->i", F, F)
+        h23 = h ** (2.0 / 3.0)
+        e = V0 * (f1 / (3.0 * h23) + 0.5 * kappa * (h - 1.0) ** 2)
+        dF = (V0 * 2.0 / (3.0 * h23))[:, None, None] * F + (
+            V0 * (-2.0 / 9.0 * f1 / (h23 * h) + kappa * (h - 1.0)) * dh)[:, None, None] * cof
+        G = dF @ np.transpose(Dinv, (0, 2, 1))            # dE/dDs, columns = nodes 1..3
+        g = np.zeros_like(x)
+        for k in range(3):
+            for col in range(3):
+                g[:, k] += np.bincount(tets[:, col + 1], G[:, k, col], minlength=len(x))
+            g[:, k] -= np.bincount(tets[:, 0], G[:, k, :].sum(axis=1), minlength=len(x))
+        return float(e.sum()), g[free].ravel()
+
+    res = minimize(energy, x[free].ravel(), jac=True, method="L-BFGS-B",
+                   options={"maxiter": max_iter, "gtol": 1e-8})
+    x[free] = res.x.reshape(-1, 3)
+    ratio = tet_volumes(x, all_tets) / tet_volumes(X0, all_tets)
+    return x, int((ratio < MIN_VOLUME_RATIO).sum())
+
+
+def _pose_joint(joint, R, t, angles):
+    """The joint of the re-posed model: centre and axes moved with its bones, limits measured
+    from the pose (the posed angle is the new zero)."""
+    from gripcomfort.hand.posture import _angle_keys
+
+    c = R[joint.parent] @ joint.centre + t[joint.parent]
+    if len(joint.axes) == 2:   # universal: first axis fixed in the parent, second in the child
+        axes = [R[joint.parent] @ joint.axes[0], R[joint.child] @ joint.axes[1]]
+    else:
+        axes = [R[joint.parent] @ joint.axes[0]]
+    limits = []
+    for key, (lo, hi) in zip(_angle_keys(joint), joint.limits_deg):
+        a = float(np.clip(angles.get(key, 0.0), lo, hi))
+        limits.append((lo - a, hi - a))
+    frame = None if joint.frame is None else joint.frame @ R[joint.child].T
+    return Joint(joint.name, joint.parent, joint.child, c, axes, list(joint.axis_names), limits,
+                 frame)
+
+
+def _repose(model, w, angles):
+    """Blend + untangle in `POSE_STEPS` steps → (x, mask of the fat elements kept)."""
+    x = model.node_x
+    for k in range(1, POSE_STEPS + 1):   # in steps: each untangling starts near its answer
+        step = [{key: v * (k - i) / POSE_STEPS for key, v in angles.items()} for i in (0, 1)]
+        R, t = bone_transforms(model.joints, model.bones, step[0])
+        R1, t1 = bone_transforms(model.joints, model.bones, step[1])
+        x, crushed = _untangle(model, x + blend(model, w, R, t) - blend(model, w, R1, t1))
+        if crushed:   # a sharper barrier, from where the first pass ended
+            x, crushed = _untangle(model, x, delta=0.005, max_iter=500)
+    # What still is crushed lies in a flexion fold, where real fat and skin fold away: those
+    # elements are dropped (a handful; more means the pose is wrong).
+    ratio = tet_volumes(x, model.fat_tets) / tet_volumes(model.node_x, model.fat_tets)
+    keep = ratio >= MIN_VOLUME_RATIO
+    under_skin = _skin_face_tets(model)
+    if (~keep).sum() > MAX_DROPPED * len(keep) or (~keep & under_skin).any():
+        raise ValueError(f"re-posing crushes {(~keep).sum()} of {len(keep)} fat elements "
+                         f"({(~keep & under_skin).sum()} under the skin)")
+    return x, keep
+
+
+def _skin_face_tets(model):
+    """Mask of the fat elements with a face on the skin (contact needs a solid under each)."""
+    faces = {tuple(sorted(f)) for f in np.asarray(model.skin_tris).tolist()}
+    tets = np.asarray(model.fat_tets)
+    out = np.zeros(len(tets), bool)
+    for drop in range(4):
+        f = np.sort(np.delete(tets, drop, axis=1), axis=1)
+        out |= np.array([tuple(r) in faces for r in f.tolist()])
+    return out
+
+
+def posed(model, angles, weights=None, label=None):
+    """`model` re-posed to joint `angles` (deg) as its new stress-free reference.
+
+    Nodes move by `blend`, then `_untangle`; joints move with their bones and their limits are
+    shifted so the anatomical range is kept. `rest_angles` records the pose, `quality` the
+    smallest volume ratio of a fat element and the number still crushed (0 expected).
+    """
+    w = blend_weights(model) if weights is None else weights
+    angles = dict(angles)
+    for attempt in range(ATTEMPTS):
+        try:
+            x, keep = _repose(model, w, angles)
+            break
+        except ValueError:
+            if attempt == ATTEMPTS - 1:
+                raise
+            angles = {k: BACK_OFF * v for k, v in angles.items()}
+    R, t = bone_transforms(model.joints, model.bones, angles)
+    fat_tets = model.fat_tets[keep]
+    ratio = (tet_volumes(x, fat_tets) / tet_volumes(model.node_x, fat_tets))
+    joints = [_pose_joint(j, R, t, angles) for j in model.joints]
+    quality = dict(model.quality, pose_min_volume_ratio=float(ratio.min()),
+                   pose_dropped_elements=int((~keep).sum()))
+    return replace(model, node_x=x, fat_tets=fat_tets, joints=joints, quality=quality,
+                   pose_label=label or "pose",
+                   rest_angles={k: float(v) for k, v in angles.items()})
+
+
+# ---------------------------------------------------------------------------------------------
+# The joint-by-joint closing search
+
+
+def cylinder_clearance(x, cyl):
+    """Distance (mm) of points `x` outside the cylinder's lateral surface (negative inside);
+    points beyond its ends count as clear (+inf)."""
+    d = np.asarray(cyl.direction, float)
+    rel = np.asarray(x, float) - np.asarray(cyl.point, float)
+    along = rel @ d
+    radial = np.linalg.norm(rel - np.outer(along, d), axis=1)
+    return np.where(np.abs(along) <= 0.5 * cyl.length, radial - cyl.radius, np.inf)
+
+
+def _descendants(joints, bone):
+    kids = [j.child for j in joints if j.parent == bone]
+    return [bone] + [d for k in kids for d in _descendants(joints, k)]
+
+
+def pregrasp_angles(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
+    """Joint angles (deg) of the pre-grasp posture for a placed cylinder and a thumb position.
+
+    Fingers: MCP, then PIP, then DIP, each flexed in `STEP_DEG` steps while the skin it moves
+    stays `gap_mm` clear of the cylinder — except the skin within `CREASE_MM` of the joint, the
+    flexion crease, which is allowed to come to `TOUCH_MM` (it is what presses on a handle) — up
+    to `CAPS`. Thumb: over a grid of CM angles, MCP and IP closed the same way against the
+    cylinder and the posed fingers; of the postures that stay clear, the one whose tip lies
+    nearest the position's place across the fingers (`post.sanity.THUMB_U`), then the one whose
+    pad is nearest the gap.
+    """
+    from scipy.spatial import cKDTree
+
+    from gripcomfort.post.sanity import THUMB_U, thumb_u
+
+    if thumb not in THUMB_POSITIONS:
+        raise ValueError(f"thumb position {thumb!r}: expected one of {', '.join(THUMB_POSITIONS)}")
+    w = blend_weights(model) if weights is None else weights
+    skin = np.unique(model.skin_tris)
+    owner = np.argmax(w[skin], axis=1)             # the bone each skin node follows most
+    bone_index = {b: k for k, b in enumerate(model.bones)}
+    by_name = {j.name: j for j in model.joints}
+
+    def moved_skin(joint_name):
+        bones = [bone_index[b] for b in _descendants(model.joints, by_name[joint_name].child)]
+        return skin[np.isin(owner, bones)]
+
+    def pose_of(nodes, angles):
+        R, t = bone_transforms(model.joints, model.bones, angles)
+        X = model.node_x[nodes]
+        out = np.zeros_like(X)
+        for b, name in enumerate(model.bones):
+            out += w[nodes, b:b + 1] * (X @ R[name].T + t[name])
+        return out
+
+    def close(angles, key, nodes, cap, clearance):
+        """Flex `key` in steps up to `cap` while every node far from the joint keeps `gap_mm`
+        and every crease node `TOUCH_MM`."""
+        j = by_name[key]
+        far = np.linalg.norm(model.node_x[nodes] - j.centre, axis=1) > CREASE_MM
+        a = angles.get(key, 0.0)
+        while a + STEP_DEG <= cap:
+            c = clearance(pose_of(nodes, dict(angles, **{key: a + STEP_DEG})))
+            if c.min() < TOUCH_MM or (far.any() and c[far].min() < gap_mm):
+                break
+            a += STEP_DEG
+        angles[key] = a
+
+    def to_object(x):
+        return cylinder_clearance(x, cylinder)
+
+    angles = {}
+    for f in FINGERS:
+        for j in ("mcp", "pip", "dip"):
+            close(angles, f"{f}_{j}", moved_skin(f"{f}_{j}"), CAPS[j], to_object)
+
+    # the thumb, against the object and the posed fingers
+    fingers = np.concatenate([moved_skin(f"{f}_mcp") for f in FINGERS])
+    tree = cKDTree(pose_of(fingers, angles))
+    thumb_nodes = moved_skin("thumb_cm")
+    tip = moved_skin("thumb_ip")
+    tris = np.asarray(model.skin_tris)
+    region = np.asarray(model.skin_region)
+
+    def to_all(x):
+        return np.minimum(to_object(x), tree.query(x)[0])
+
+    best = None
+    for cy in THUMB_GRID_Y:
+        for cz in THUMB_GRID_Z:
+            trial = dict(angles, thumb_cm_y=float(cy), thumb_cm_z=float(cz))
+            c0 = to_all(pose_of(thumb_nodes, trial))
+            if c0.min() < TOUCH_MM:
+                continue
+            for j in ("thumb_mcp", "thumb_ip"):
+                close(trial, j, moved_skin(j), CAPS[j], to_all)
+            x = model.node_x.copy()
+            x[thumb_nodes] = pose_of(thumb_nodes, trial)
+            x[fingers] = tree.data
+            score = (abs(thumb_u(x, tris, region) - THUMB_U[thumb]),
+                     abs(to_all(x[tip]).min() - gap_mm))
+            if best is None or score < best[0]:
+                best = (score, trial)
+    if best is None:
+        raise ValueError("no thumb posture clears the object and the fingers")
+    return best[1]

@@ -1,0 +1,51 @@
+"""The pre-grasp posture (hand/pregrasp.py) on the 8 mm p50 hand round the 60 mm cylinder."""
+
+import numpy as np
+import pytest
+
+from gripcomfort import objects
+from gripcomfort.anthropometry import TABLE1
+from gripcomfort.hand import build_hand
+from gripcomfort.hand import pregrasp as P
+
+
+@pytest.fixture(scope="module")
+def case():
+    d = TABLE1["p50"]
+    hand = build_hand((d.palm_length, d.finger_length, d.breadth), 8.0)
+    obj = objects.place_for_grasp(objects.cylinder(60.0, mesh_size=8.0), hand, 60.0,
+                                  seat_on_palm=True)
+    w = P.blend_weights(hand)
+    angles = P.pregrasp_angles(hand, obj.cylinder, P.START_THUMB, weights=w)
+    return hand, obj, angles, P.posed(hand, angles, w, label="D60")
+
+
+def test_fingers_curl_round_the_handle(case):
+    _, _, angles, _ = case
+    for f in ("index", "middle", "ring", "little"):
+        assert angles[f"{f}_pip"] > 30.0, angles
+
+
+def test_reposed_mesh_is_valid_and_clear_of_the_handle(case):
+    hand, obj, _, pose = case
+    v = P.tet_volumes(pose.node_x, pose.fat_tets) / P.tet_volumes(hand.node_x, pose.fat_tets)
+    assert v.min() >= P.MIN_VOLUME_RATIO
+    assert pose.quality["pose_dropped_elements"] <= P.MAX_DROPPED * len(hand.fat_tets)
+    skin = np.unique(pose.skin_tris)
+    assert P.cylinder_clearance(pose.node_x[skin], obj.cylinder).min() > 0.0
+
+
+def test_bones_and_wrist_cut_do_not_move_in_untangling(case):
+    hand, _, _, pose = case
+    from gripcomfort.hand.posture import bone_transforms
+    R, t = bone_transforms(hand.joints, hand.bones, pose.rest_angles)
+    want = P.blend(hand, P.blend_weights(hand), R, t)
+    fixed = np.concatenate([np.asarray(b) for b in hand.bone_nodes] + [hand.cut_nodes])
+    assert np.abs(pose.node_x[fixed] - want[fixed]).max() < 1e-9
+
+
+def test_unknown_start_posture_is_refused():
+    from gripcomfort import InputError
+    from gripcomfort.conditions import Matrix
+    with pytest.raises(InputError, match="start_posture"):
+        Matrix.load(overrides={"start_posture": "curled"})
