@@ -46,6 +46,9 @@ SKEW_ARM_MM = 5.0          # skew helper nodes sit this far from the joint centr
 RAMP_MS = 100.0            # torques ramp from 0 to full over this pseudo-time
 HOLD_MS = 20.0             # then are held
 BONE_YOUNGS_GPA = 1.0e-3   # irrelevant for rigid bones; keeps OpenRadioss' element step sane
+# Skin-object penalty scale (TYPE7 Stfac): 1 left ~1 mm penetration at the 8 mm mesh (> 10 % of
+# h); 3 leaves 0.36-0.44 mm on D60-p50-M1-middle, with the same step count.
+CONTACT_STFAC = 3.0
 
 
 @dataclass
@@ -246,7 +249,7 @@ def build_case(condition, hand, obj, torques):
                       [(k + 1, *map(int, t), 0) for k, t in enumerate(obj_tris)]))
     cards.append(Card("/INTER/TYPE7", 1, "skin to object",
                       {"grnod_ID": GRNOD_SKIN, "surf_ID": SURF_OBJECT, "Istf": 0, "Igap": 0,
-                       "Stfac": 1.0, "Fric": float(p["friction_object"]), "Ifric": 0}))
+                       "Stfac": CONTACT_STFAC, "Fric": float(p["friction_object"]), "Ifric": 0}))
     cards.append(Card("/INTER/TYPE25", 2, "skin self contact",
                       {"surf_ID1": SURF_SKIN, "surf_ID2": 0, "Stfac": 1.0,
                        "Fric": float(p["friction_skin"]), "Ifric": 0}))

@@ -85,8 +85,9 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
                 try:
                     angles = pregrasp.pregrasp_angles(hand, obj.cylinder, pregrasp.START_THUMB,
                                                       weights=weights)
-                    poses[pkey] = pregrasp.posed(hand, angles, weights,
-                                                 label=f"D{cond.diameter_mm:g}")
+                    poses[pkey] = pregrasp.push_out(
+                        pregrasp.posed(hand, angles, weights, label=f"D{cond.diameter_mm:g}"),
+                        obj.cylinder)
                 except ValueError as exc:
                     raise InputError(f"start_posture pregrasp: hand {cond.hand} round the "
                                      f"{cond.diameter_mm:g} mm handle at {cond.mesh_size_mm:g} mm: "

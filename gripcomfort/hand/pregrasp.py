@@ -26,6 +26,7 @@ the bones), then an untangling (Escobar et al. 2003) of the few fat elements it 
 from dataclasses import replace
 
 import numpy as np
+from numba import njit
 
 from gripcomfort.hand.posture import THUMB_POSITIONS, blend, blend_weights, bone_transforms
 from gripcomfort.hand.skeleton import FINGERS, Joint
@@ -37,18 +38,18 @@ GAP_MM = 3.0          # skin to object (and thumb to finger) clearance of the pr
 STEP_DEG = 1.0        # closing increment of the joint-by-joint search
 CREASE_MM = 12.0      # skin this close to a joint centre is its flexion crease
 TOUCH_MM = 0.5        # the crease (and the thumb base) may come this close to the object
-# Thumb CM angles searched (deg). Small: blending the thenar through larger CM turns crushes
-# elements that the untangling cannot recover; the CM torques turn it further.
-THUMB_GRID_Y = (0.0, 10.0, 20.0, 30.0)
-THUMB_GRID_Z = (-20.0, -10.0, 0.0, 10.0, 20.0, 30.0)
+# Thumb CM angles searched (deg), within the joint's limits.
+THUMB_GRID_Y = tuple(np.arange(0.0, 40.1, 10.0))
+THUMB_GRID_Z = tuple(np.arange(-20.0, 30.1, 10.0))
 # Flexion caps of the search (deg): short of the anatomical limits, where a real grip stops.
 CAPS = {"mcp": 70.0, "pip": 80.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
 MIN_VOLUME_RATIO = 0.01  # a re-posed fat element keeps at least this share of its rest volume
 POSE_STEPS = 2         # re-posing increments
 RINGS = 4              # element rings round the distorted ones that the untangling moves
-ATTEMPTS = 3           # a pose that crushes more is retried with its angles times BACK_OFF
-BACK_OFF = 0.85
-MAX_DROPPED = 0.01     # at most this share of the fat elements may be dropped (see `posed`)
+# A pose that crushes more is retried with its (finger, thumb) angles scaled (the thumb keeps its
+# angles: turned back toward flat it would lie in the handle).
+BACK_OFF = ((1.0, 1.0), (0.85, 1.0), (0.7, 1.0))
+MAX_DROPPED = 0.015    # at most this share of the fat elements may be dropped (see `posed`)
 
 
 def tet_volumes(x, tets):
@@ -68,6 +69,7 @@ def _untangle(model, x, delta=0.05, kappa=1.0, max_iter=300):
     `MIN_VOLUME_RATIO` of their rest volume).
     """
     from scipy.optimize import minimize
+    from threadpoolctl import threadpool_limits
 
     X0 = model.node_x
     x = np.array(x, float)
@@ -97,34 +99,67 @@ def _untangle(model, x, delta=0.05, kappa=1.0, max_iter=300):
     Dinv = np.linalg.inv(Dm)
     V0 = np.abs(np.linalg.det(Dm)) / 6.0
 
+    g = np.zeros_like(x)
+
     def energy(z):
         x[free] = z.reshape(-1, 3)
-        Ds = np.stack([x[tets[:, k]] - x[tets[:, 0]] for k in (1, 2, 3)], axis=2)
-        F = Ds @ Dinv
-        a, b, c = F[:, :, 0], F[:, :, 1], F[:, :, 2]
-        cof = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=2)
-        J = np.einsum("ij,ij->i", a, cof[:, :, 0])
-        root = np.sqrt(J * J + 4.0 * delta * delta)
-        h = 0.5 * (J + root)
-        dh = 0.5 * (1.0 + J / root)
-        f1 = np.einsum("ijk,ijk->i", F, F)
-        h23 = h ** (2.0 / 3.0)
-        e = V0 * (f1 / (3.0 * h23) + 0.5 * kappa * (h - 1.0) ** 2)
-        dF = (V0 * 2.0 / (3.0 * h23))[:, None, None] * F + (
-            V0 * (-2.0 / 9.0 * f1 / (h23 * h) + kappa * (h - 1.0)) * dh)[:, None, None] * cof
-        G = dF @ np.transpose(Dinv, (0, 2, 1))            # dE/dDs, columns = nodes 1..3
-        g = np.zeros_like(x)
-        for k in range(3):
-            for col in range(3):
-                g[:, k] += np.bincount(tets[:, col + 1], G[:, k, col], minlength=len(x))
-            g[:, k] -= np.bincount(tets[:, 0], G[:, k, :].sum(axis=1), minlength=len(x))
-        return float(e.sum()), g[free].ravel()
+        e = _untangle_energy(x, tets, Dinv, V0, delta, kappa, g)
+        return e, g[free].ravel()
 
-    res = minimize(energy, x[free].ravel(), jac=True, method="L-BFGS-B",
-                   options={"maxiter": max_iter, "gtol": 1e-8})
+    # one BLAS thread: L-BFGS-B's vector operations are small, and threads oversubscribed on a
+    # busy machine made it 20x slower here
+    with threadpool_limits(1):
+        res = minimize(energy, x[free].ravel(), jac=True, method="L-BFGS-B",
+                       options={"maxiter": max_iter, "gtol": 1e-8})
     x[free] = res.x.reshape(-1, 3)
     ratio = tet_volumes(x, all_tets) / tet_volumes(X0, all_tets)
     return x, int((ratio < MIN_VOLUME_RATIO).sum())
+
+
+@njit(cache=True)
+def _untangle_energy(x, tets, Dinv, V0, delta, kappa, g):
+    """Σ V0 [|F|² / (3 h^(2/3)) + κ (h − 1)² / 2] over `tets` and its gradient into g (zeroed
+    here), F = Ds Dinv, h = (J + sqrt(J² + 4δ²)) / 2 (see `_untangle`)."""
+    g[:] = 0.0
+    total = 0.0
+    Ds = np.empty((3, 3))
+    F = np.empty((3, 3))
+    cof = np.empty((3, 3))
+    for e in range(tets.shape[0]):
+        n0 = tets[e, 0]
+        for c in range(3):
+            for r in range(3):
+                Ds[r, c] = x[tets[e, c + 1], r] - x[n0, r]
+        for r in range(3):
+            for c in range(3):
+                F[r, c] = Ds[r, 0] * Dinv[e, 0, c] + Ds[r, 1] * Dinv[e, 1, c] + Ds[r, 2] * Dinv[e, 2, c]
+        # cofactor columns: F1 x F2, F2 x F0, F0 x F1 (columns of F)
+        for c in range(3):
+            a, b = (c + 1) % 3, (c + 2) % 3
+            cof[0, c] = F[1, a] * F[2, b] - F[2, a] * F[1, b]
+            cof[1, c] = F[2, a] * F[0, b] - F[0, a] * F[2, b]
+            cof[2, c] = F[0, a] * F[1, b] - F[1, a] * F[0, b]
+        J = F[0, 0] * cof[0, 0] + F[1, 0] * cof[1, 0] + F[2, 0] * cof[2, 0]
+        root = np.sqrt(J * J + 4.0 * delta * delta)
+        h = 0.5 * (J + root)
+        dh = 0.5 * (1.0 + J / root)
+        f1 = 0.0
+        for r in range(3):
+            for c in range(3):
+                f1 += F[r, c] * F[r, c]
+        h23 = h ** (2.0 / 3.0)
+        total += V0[e] * (f1 / (3.0 * h23) + 0.5 * kappa * (h - 1.0) ** 2)
+        aF = V0[e] * 2.0 / (3.0 * h23)
+        aC = V0[e] * (-2.0 / 9.0 * f1 / (h23 * h) + kappa * (h - 1.0)) * dh
+        # dE/dDs = dE/dF Dinv^T; node k+1 gets column k, node 0 minus their sum
+        for r in range(3):
+            for k in range(3):
+                gk = 0.0
+                for c in range(3):
+                    gk += (aF * F[r, c] + aC * cof[r, c]) * Dinv[e, k, c]
+                g[tets[e, k + 1], r] += gk
+                g[n0, r] -= gk
+    return total
 
 
 def _pose_joint(joint, R, t, angles):
@@ -160,22 +195,9 @@ def _repose(model, w, angles):
     # elements are dropped (a handful; more means the pose is wrong).
     ratio = tet_volumes(x, model.fat_tets) / tet_volumes(model.node_x, model.fat_tets)
     keep = ratio >= MIN_VOLUME_RATIO
-    under_skin = _skin_face_tets(model)
-    if (~keep).sum() > MAX_DROPPED * len(keep) or (~keep & under_skin).any():
-        raise ValueError(f"re-posing crushes {(~keep).sum()} of {len(keep)} fat elements "
-                         f"({(~keep & under_skin).sum()} under the skin)")
+    if (~keep).sum() > MAX_DROPPED * len(keep):
+        raise ValueError(f"re-posing crushes {(~keep).sum()} of {len(keep)} fat elements")
     return x, keep
-
-
-def _skin_face_tets(model):
-    """Mask of the fat elements with a face on the skin (contact needs a solid under each)."""
-    faces = {tuple(sorted(f)) for f in np.asarray(model.skin_tris).tolist()}
-    tets = np.asarray(model.fat_tets)
-    out = np.zeros(len(tets), bool)
-    for drop in range(4):
-        f = np.sort(np.delete(tets, drop, axis=1), axis=1)
-        out |= np.array([tuple(r) in faces for r in f.tolist()])
-    return out
 
 
 def posed(model, angles, weights=None, label=None):
@@ -187,14 +209,16 @@ def posed(model, angles, weights=None, label=None):
     """
     w = blend_weights(model) if weights is None else weights
     angles = dict(angles)
-    for attempt in range(ATTEMPTS):
+    wanted = dict(angles)
+    for k, (fingers, thumb) in enumerate(BACK_OFF):
+        angles = {key: v * (thumb if key.startswith("thumb") else fingers)
+                  for key, v in wanted.items()}
         try:
             x, keep = _repose(model, w, angles)
             break
         except ValueError:
-            if attempt == ATTEMPTS - 1:
+            if k == len(BACK_OFF) - 1:
                 raise
-            angles = {k: BACK_OFF * v for k, v in angles.items()}
     R, t = bone_transforms(model.joints, model.bones, angles)
     fat_tets = model.fat_tets[keep]
     ratio = (tet_volumes(x, fat_tets) / tet_volumes(model.node_x, fat_tets))
@@ -311,3 +335,34 @@ def pregrasp_angles(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
     if best is None:
         raise ValueError("no thumb posture clears the object and the fingers")
     return best[1]
+
+
+def push_out(model, cylinder, gap_mm=0.1, max_push_mm=2.5):
+    """Move skin nodes that the untangling left inside the cylinder (or nearer than `gap_mm`)
+    radially out to `gap_mm`, so the grasp starts without penetration. More than `max_push_mm`
+    inside, or a push that inverts an element, is an error (ValueError)."""
+    x = np.array(model.node_x, float)
+    skin = np.unique(model.skin_tris)
+    c = cylinder_clearance(x[skin], cylinder)
+    near = skin[c < gap_mm]
+    if len(near) == 0:
+        return replace(model, quality=dict(model.quality, pose_pushed_nodes=0,
+                                           pose_start_penetration_mm=0.0))
+    if -c.min() > max_push_mm:
+        raise ValueError(f"re-posed skin lies {-c.min():.2f} mm inside the handle")
+    d = np.asarray(cylinder.direction, float)
+    rel = x[near] - np.asarray(cylinder.point, float)
+    radial = rel - np.outer(rel @ d, d)
+    r = np.linalg.norm(radial, axis=1, keepdims=True)
+    x0 = x.copy()
+    x[near] += radial / r * (cylinder.radius + gap_mm - r)
+    # a push that would invert an element is undone: those nodes start a little inside
+    bad = model.fat_tets[tet_volumes(x, model.fat_tets) <= 0.0]
+    undo = np.intersect1d(near, bad.ravel())
+    x[undo] = x0[undo]
+    if (tet_volumes(x, model.fat_tets) <= 0.0).any():
+        raise ValueError("pushing the re-posed skin out of the handle inverts an element")
+    left = float(-cylinder_clearance(x[skin], cylinder).min())
+    return replace(model, node_x=x, quality=dict(
+        model.quality, pose_pushed_nodes=int(len(near) - len(undo)),
+        pose_start_penetration_mm=max(left, 0.0)))

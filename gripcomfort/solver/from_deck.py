@@ -454,11 +454,11 @@ def _contacts(d, b, x0, notes, body_of_node=None, exact_cylinder=False):
     tets = np.concatenate([t[0] for t in b.tets]) if b.tets else np.zeros((0, 4), np.int64)
     bulk = (np.concatenate([np.full(len(t[0]), b.materials[t[1]].bulk_modulus) for t in b.tets])
             if b.tets else np.zeros(0))
-    from .contact import node_stiffness_from_segments, segment_stiffness_solid
+    from .contact import node_stiffness_from_segments
 
     def stiffness(tris, stfac, card):
         try:
-            return segment_stiffness_solid(x0, tris, tets, bulk, stfac)
+            return _solid_stiffness(x0, tris, tets, bulk, stfac)
         except ValueError as exc:
             raise _err(card, f"penalty stiffness: {exc}") from None
 
@@ -499,7 +499,7 @@ def _contacts(d, b, x0, notes, body_of_node=None, exact_cylinder=False):
             continue
         # a rigid or unmeshed main side: stiffness from the secondary side's solids
         try:
-            seg_k = segment_stiffness_solid(x0, main, tets, bulk, stfac)
+            seg_k = _solid_stiffness(x0, main, tets, bulk, stfac)
             b.contact.add_surface(sec, main, segment_stiffness=seg_k, friction=mu,
                                   name=c.title or f"inter{c.id}")
         except ValueError:
@@ -512,14 +512,33 @@ def _contacts(d, b, x0, notes, body_of_node=None, exact_cylinder=False):
     notes["contact"] = [c.title or f"{c.keyword}/{c.id}" for c in cards]
 
 
+def _solid_stiffness(x0, tris, tets, bulk, stfac):
+    """Penalty stiffness of segments from the solids under them. Segments of a surface most of
+    whose segments sit on a solid but a few do not (a skin fold where the pre-grasp posture
+    dropped crushed elements, hand/pregrasp.py) take the median of the others; a surface with
+    no solid under half its segments is an error (ValueError)."""
+    from .contact import segment_stiffness_solid
+
+    try:
+        return segment_stiffness_solid(x0, tris, tets, bulk, stfac)
+    except ValueError:
+        faces = {tuple(f) for k in range(4) for f in np.sort(np.delete(tets, k, axis=1), axis=1).tolist()}
+        on = np.array([tuple(f) in faces for f in np.sort(tris, axis=1).tolist()], bool)
+        if on.sum() < 0.5 * len(tris):
+            raise
+        k = np.empty(len(tris))
+        k[on] = segment_stiffness_solid(x0, tris[on], tets, bulk, stfac)
+        k[~on] = np.median(k[on])
+        return k
+
+
 def _secondary_stiffness(d, b, x0, sec, tets, bulk, stfac, card, node_stiffness_from_segments):
     """Per-node stiffness of secondary nodes from the solid faces (shells) around them."""
     if not b.shells:
         raise _err(card, "cannot derive a penalty stiffness: no solid under either side")
     tris = np.concatenate([s[0] for s in b.shells])
-    from .contact import segment_stiffness_solid
     try:
-        seg_k = segment_stiffness_solid(x0, tris, tets, bulk, stfac)
+        seg_k = _solid_stiffness(x0, tris, tets, bulk, stfac)
     except ValueError as exc:
         raise _err(card, f"penalty stiffness: {exc}") from None
     k = node_stiffness_from_segments(tris, seg_k, len(x0))

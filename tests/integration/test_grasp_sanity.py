@@ -29,17 +29,56 @@ WRAP = pytest.mark.xfail(reason="the FE hand does not yet wrap the cylinder (iss
 MESH_MM = 8.0
 
 
-@pytest.fixture(scope="module")
-def solved(tmp_path_factory):
+def _solve(tmp_path_factory, **overrides):
     from gripcomfort.solver.from_deck import solve_deck
 
     out = tmp_path_factory.mktemp("grasp")
-    m = Matrix.load(overrides={"mesh_size_mm": MESH_MM})
+    m = Matrix.load(overrides={"mesh_size_mm": MESH_MM, **overrides})
     [(cond, files)] = render_matrix(m, out, [CASE])
     _, summary = solve_deck(files.starter, files.directory, increments=10, max_steps=150_000)
     checks = sanity.grasp_sanity(files.directory, files.starter, MESH_MM, cond.thumb)
     checks["converged"], checks["failure"] = summary["converged"], summary["failure"]
     return checks
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory):
+    return _solve(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def pregrasp(tmp_path_factory):
+    """The same case from the pre-grasp posture (`--set start_posture=pregrasp`). Measured: it
+    converges in 9970 steps (34 s); all five distal pads touch (thumb 2.3 N, index 3.4, middle
+    3.9, ring 4.0, little 5.3; 35 N in all); the thumb ends over the index (u = 1.16), not the
+    middle finger; penetration 0.83 mm (> 0.8); the index pad's force sits on one node of the
+    8 mm mesh (640 kPa)."""
+    return _solve(tmp_path_factory, start_posture="pregrasp")
+
+
+def test_pregrasp_converges(pregrasp):
+    assert pregrasp["converged"], pregrasp["failure"]
+    assert pregrasp["ke_ratio"] < 1e-4
+
+
+def test_pregrasp_every_distal_phalanx_touches(pregrasp):
+    assert pregrasp["distal_contact"] == {k: True for k in sanity.DISTAL_REGIONS}, pregrasp
+
+
+@pytest.mark.xfail(reason="the CM torques end the thumb over the index (issue 8)", strict=True)
+def test_pregrasp_thumb_over_the_middle_finger(pregrasp):
+    assert pregrasp["thumb_position"] == "middle", pregrasp["thumb_u"]
+
+
+@pytest.mark.xfail(reason="0.83 mm, just above 10 % of the mesh (issue 8)", strict=True)
+def test_pregrasp_penetration(pregrasp):
+    assert pregrasp["max_penetration_mm"] < 0.1 * MESH_MM
+
+
+@pytest.mark.xfail(reason="the index pad's 3.4 N sits on one node of the 8 mm mesh", strict=True)
+def test_pregrasp_pressures_physiological(pregrasp):
+    lo, hi = pregrasp["mean_kpa_range"]
+    assert 5.0 <= lo and hi <= 200.0 and pregrasp["peak_kpa"] < 300.0, pregrasp
 
 
 def test_converges(solved):

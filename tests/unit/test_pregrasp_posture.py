@@ -49,3 +49,29 @@ def test_unknown_start_posture_is_refused():
     from gripcomfort.conditions import Matrix
     with pytest.raises(InputError, match="start_posture"):
         Matrix.load(overrides={"start_posture": "curled"})
+
+
+def test_untangle_energy_gradient_matches_finite_differences():
+    """The untangling energy's analytic gradient against central differences on a random,
+    partly inverted patch of tetrahedra (error < 1e-5 of the largest component)."""
+    rng = np.random.default_rng(3)
+    X0 = rng.normal(size=(12, 3)) * 5.0
+    tets = np.array([rng.choice(12, 4, replace=False) for _ in range(20)], dtype=np.int64)
+    Dm = np.stack([X0[tets[:, k]] - X0[tets[:, 0]] for k in (1, 2, 3)], axis=2)
+    keep = np.linalg.det(Dm) > 1.0
+    tets, Dm = tets[keep], Dm[keep]
+    Dinv, V0 = np.linalg.inv(Dm), np.abs(np.linalg.det(Dm)) / 6.0
+    x = X0 + rng.normal(size=X0.shape) * 2.0           # some elements inverted
+    g = np.zeros_like(x)
+    P._untangle_energy(x, tets, Dinv, V0, 0.05, 1.0, g)
+    fd = np.zeros_like(x)
+    h = 1e-6
+    for i in range(len(x)):
+        for k in range(3):
+            xp, xm = x.copy(), x.copy()
+            xp[i, k] += h
+            xm[i, k] -= h
+            fd[i, k] = (P._untangle_energy(xp, tets, Dinv, V0, 0.05, 1.0, np.zeros_like(x))
+                        - P._untangle_energy(xm, tets, Dinv, V0, 0.05, 1.0, np.zeros_like(x))) / (2 * h)
+    assert (np.linalg.det(np.stack([x[tets[:, k]] - x[tets[:, 0]] for k in (1, 2, 3)], axis=2)) < 0).any()
+    assert np.abs(g - fd).max() < 1e-5 * np.abs(fd).max()
