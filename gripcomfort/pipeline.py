@@ -416,6 +416,7 @@ def score_dataset(df):
 def run_stats(dataset_path, out_dir, progress=print, measured=None):
     """Tables 7–8, Steel-Dwass and figures of a dataset (the `gripcomfort stats` stage)."""
     from gripcomfort.post.comfort import load
+    from gripcomfort.report.findings import paper_findings
     from gripcomfort.report.stats_report import write_stats
     from gripcomfort.stats.analysis import analyse
     from gripcomfort.stats.dataset import STATS_COLUMNS, read_csv, usable
@@ -427,6 +428,7 @@ def run_stats(dataset_path, out_dir, progress=print, measured=None):
         return None
     result = analyse(ok, measured)
     write_stats(result, ok, Path(out_dir), measured, load(), source=str(dataset_path))
-    write_json(Path(out_dir) / "stats.json", result.to_json())
+    write_json(Path(out_dir) / "stats.json",
+               {**result.to_json(), "findings": paper_findings(result, ok)})
     progress(f"wrote statistics of {len(ok)} cases to {out_dir}")
     return result

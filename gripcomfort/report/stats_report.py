@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from gripcomfort.io import write_text
-from gripcomfort.report import figures, tables
+from gripcomfort.report import figures, findings, tables
 from gripcomfort.stats.analysis import share_within_one_sd
 from gripcomfort.stats.dataset import diameter_key
 from gripcomfort.stats.paper import paper
@@ -58,6 +58,7 @@ def write_stats(result, dataset, out_dir, measured=None, model=None, source="dat
     lines += [f"- {c.sentence()}" for c in result.diameter_tests] or ["- fewer than two groups"]
     lines += ["", "The paper found no significant difference (p < 0.05) between thumb positions "
               "at 60 mm nor between diameters.", ""]
+    lines += findings.markdown(findings.paper_findings(result, dataset))
     lines += ["## Table 7: eq. 2 regression per diameter (reference p95, middle)", "",
               "Standardised coefficient = coefficient × SD(dummy) / SD(comfort), as JMP.", "",
               tables.markdown(*t7), "## Table 8: fit and error against measured scores", "",
