@@ -216,32 +216,130 @@ def _ogden_dev(mp, s0, s1, s2, l0, l1, l2):
     return q0, q1, q2, w, g
 
 
+# The root of largest magnitude of beta^3 - 3 beta = 2 r, |r| <= 1, is 2 - delta (sign of r) with
+# delta(3 - delta)^2 = 2 (1 - |r|), delta in [0, 2 - sqrt 3]: working in delta keeps the small
+# eigenvalue gap sqrt(3 delta (4 - delta)) accurate when two eigenvalues nearly coincide (beta
+# itself, stored near 2, would lose it). delta = u P(u) (u = 1 - |r|, P a degree-3 fit, relative
+# error < 2e-4) polished by two Newton steps (f' >= 6: simple root); no libm call.
+_D0, _D1, _D2, _D3 = (0.22218360458320585, 0.033647725358236145, 0.005579949087176187,
+                      0.00648651024056052)
+
+
 @njit(cache=True)
 def sym_eigvals3(a00, a01, a02, a11, a12, a22):
-    """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix (trigonometric solution).
+    """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix and the gaps e1 - e0, e2 - e1.
 
-    For strain-sized entries (no scaling against overflow; sym_eig3 scales). With the angle
-    a = acos(det B / 2) / 3: beta2 = 2 cos a, beta0 = 2 cos(a + 2 pi / 3) = -cos a - sqrt3 sin a.
+    For strain-sized entries (no scaling against overflow; sym_eig3 scales). A = q I + p B with
+    tr B = 0, |B|^2 = 6; the eigenvalues beta of B solve beta^3 - 3 beta = det B = 2 r. The root
+    of largest magnitude is computed (beta2 for r >= 0, beta0 otherwise), the other two from
+    the remaining quadratic; the gaps come from differences of betas (no cancellation against q).
     """
     norm = a01 * a01 + a02 * a02 + a12 * a12
     q = (a00 + a11 + a22) * (1.0 / 3.0)
     b00, b11, b22 = a00 - q, a11 - q, a22 - q
     p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * norm) * (1.0 / 6.0)
     if p2 <= 0.0:
-        return q, q, q
+        return q, q, q, 0.0, 0.0
     p = math.sqrt(p2)
     c00 = b11 * b22 - a12 * a12
     c01 = a01 * b22 - a12 * a02
     c02 = a01 * a12 - b11 * a02
-    half_det = 0.5 * (b00 * c00 - a01 * c01 + a02 * c02) / (p2 * p)
-    half_det = min(max(half_det, -1.0), 1.0)
-    angle = math.acos(half_det) * (1.0 / 3.0)
-    c = math.cos(angle)
-    sn = math.sin(angle)
-    beta2 = 2.0 * c
-    beta0 = -c - 1.7320508075688772 * sn
-    beta1 = -(beta0 + beta2)
-    return q + p * beta0, q + p * beta1, q + p * beta2
+    r = 0.5 * (b00 * c00 - a01 * c01 + a02 * c02) / (p2 * p)
+    u = max(1.0 - abs(r), 0.0)
+    d = u * (_D0 + u * (_D1 + u * (_D2 + u * _D3)))
+    d -= (d * (3.0 - d) ** 2 - 2.0 * u) / (3.0 * (3.0 - d) * (1.0 - d))
+    d -= (d * (3.0 - d) ** 2 - 2.0 * u) / (3.0 * (3.0 - d) * (1.0 - d))
+    # the other two roots are (-beta +- sq) / 2, beta = 2 - d, sq = sqrt(3 d (4 - d))
+    sq = math.sqrt(3.0 * d * (4.0 - d))
+    far = 0.5 * (6.0 - 3.0 * d - sq)                # gap between beta and its neighbour
+    if r >= 0.0:
+        e2 = q + p * (2.0 - d)
+        return e2 - p * (far + sq), e2 - p * far, e2, p * sq, p * far
+    e0 = q - p * (2.0 - d)
+    return e0, e0 + p * far, e0 + p * (far + sq), p * far, p * sq
+
+
+@njit(cache=True)
+def _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar, use_pbar):
+    """Principal second Piola-Kirchhoff stresses S_k, energy density and P-wave modulus / rho of
+    an Ogden point with Green-strain eigenvalues ev0 < ev1 < ev2 (gaps g10, g21), J > 0 and no
+    stretch below S_CLAMP: one libm call per logarithm and per exponential.
+
+    C_k = 1 + 2 ev_k; deviatoric log stretches d_k = ln(C_k / J^(2/3)) / 2 from two log1p of
+    eigenvalue ratios (d2 = -(d0 + d1)); Kirchhoff tau_k = sum_p mu_p (x_k - mean x) with
+    x_k = lb_k^a_p - 1 = expm1(a_p d_k) (two of them by expm1, the third from sum d = 0);
+    S_k = (tau_k + J U'(J)) / C_k. The same values as _principal's dW/ds_k / s_k.
+    """
+    C0, C1, C2 = 1.0 + 2.0 * ev0, 1.0 + 2.0 * ev1, 1.0 + 2.0 * ev2
+    # l_k2 = ln(C_k / C2) / 2: log1p of -2 (ev2 - ev_k) / C2 near 1 (small strain), the
+    # plain log of the ratio far from 1 (where 1 + x would lose the small C_k)
+    inv2 = 2.0 / C2
+    g20 = g10 + g21
+    r0, r1 = C0 / C2, C1 / C2
+    l02 = 0.5 * (math.log1p(-g20 * inv2) if r0 > 0.5 else math.log(r0))
+    l12 = 0.5 * (math.log1p(-g21 * inv2) if r1 > 0.5 else math.log(r1))
+    d2 = -(l02 + l12) * (1.0 / 3.0)
+    d0, d1 = l02 + d2, l12 + d2
+    t0 = t1 = t2 = 0.0
+    w = 0.0
+    g = 0.0
+    n = int(mp[P_NTERMS])
+    for k in range(n):
+        mu = mp[P_MU + k]
+        a = mp[P_ALPHA + k]
+        # the two larger of a d_k by expm1, the smallest (r) from exp(a d_r) = 1 / y,
+        # y = exp(a (d_i + d_j)) >= 1: no cancellation in y and |error of x_r| <= 2 eps
+        if a > 0.0:
+            xi, xj = math.expm1(a * d1), math.expm1(a * d2)
+        else:
+            xi, xj = math.expm1(a * d0), math.expm1(a * d1)
+        xij = xi + xj + xi * xj                     # expm1(a (d_i + d_j))
+        y = 1.0 + xij
+        xr = -xij / y
+        # sum_k x_k = x_i + x_j + x_r is of second order near identity: summed without the
+        # first-order cancellation
+        sx = ((xi + xj) * xij - xi * xj) / y
+        if a > 0.0:
+            x0, x1, x2 = xr, xi, xj
+        else:
+            x0, x1, x2 = xi, xj, xr
+        mean = sx * (1.0 / 3.0)
+        t0 += mu * (x0 - mean)
+        t1 += mu * (x1 - mean)
+        t2 += mu * (x2 - mean)
+        w += mu / a * sx
+        g += 0.5 * abs(mu * a) * (1.0 + max(x0, x1, x2))
+    if use_pbar:
+        pv = pbar
+        ktan = mp[P_K]
+    else:
+        uu, pv, ktan = _volumetric(mp, J, Jm1)
+        w += uu
+    pj = pv * J
+    return ((t0 + pj) / C0, (t1 + pj) / C1, (t2 + pj) / C2, w,
+            (ktan + 4.0 * g / 3.0) / mp[P_RHO])
+
+
+@njit(cache=True)
+def _spectral(e00, e01, e02, e11, e12, e22, ev0, ev1, ev2, g10, g21, S0, S1, S2):
+    """S = sum_k S_k N_k of the symmetric E with distinct eigenvalues ev_k (gaps g10 = ev1 - ev0,
+    g21 = ev2 - ev1) by Sylvester's formula: the spectral projections are
+    N_k = prod_{j != k} (E - ev_j I) / (ev_k - ev_j), so S = A2 E^2 + A1 E + A0 I."""
+    g20 = g10 + g21
+    w0 = S0 / (g10 * g20)
+    w1 = -S1 / (g10 * g21)
+    w2 = S2 / (g20 * g21)
+    A2 = w0 + w1 + w2
+    A1 = -(w0 * (ev1 + ev2) + w1 * (ev0 + ev2) + w2 * (ev0 + ev1))
+    A0 = w0 * ev1 * ev2 + w1 * ev0 * ev2 + w2 * ev0 * ev1
+    q00 = e00 * e00 + e01 * e01 + e02 * e02
+    q11 = e01 * e01 + e11 * e11 + e12 * e12
+    q22 = e02 * e02 + e12 * e12 + e22 * e22
+    q01 = e00 * e01 + e01 * e11 + e02 * e12
+    q02 = e00 * e02 + e01 * e12 + e02 * e22
+    q12 = e01 * e02 + e11 * e12 + e12 * e22
+    return (A2 * q00 + A1 * e00 + A0, A2 * q11 + A1 * e11 + A0, A2 * q22 + A1 * e22 + A0,
+            A2 * q01 + A1 * e01, A2 * q02 + A1 * e02, A2 * q12 + A1 * e12)
 
 
 @njit(cache=True)
@@ -302,40 +400,25 @@ def solid_point(mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, pbar, use_pbar)
     J = 1.0 + Jm1
     f00, f11, f22 = 1.0 + h00, 1.0 + h11, 1.0 + h22
 
-    ev0, ev1, ev2 = sym_eigvals3(e00, e01, e02, e11, e12, e22)
+    ev0, ev1, ev2, g10, g21 = sym_eigvals3(e00, e01, e02, e11, e12, e22)
     scale = max(abs(ev0), abs(ev2))
     if (J > 0.0 and 1.0 + 2.0 * ev0 > S_CLAMP * S_CLAMP
-            and min(ev1 - ev0, ev2 - ev1) > FAST_GAP * scale and scale > 0.0):
-        # distinct eigenvalues, not inverted: P = F S with S = sum_k (q_k / s_k) N_k N_k^T and
-        # the spectral projections N_k N_k^T = prod_{j != k} (E - e_j I) / (e_k - e_j), so
-        # S = A2 E^2 + A1 E + A0 I (no eigenvectors needed)
-        s0, s1, s2 = math.sqrt(1.0 + 2.0 * ev0), math.sqrt(1.0 + 2.0 * ev1), math.sqrt(1.0 + 2.0 * ev2)
-        g0 = g1 = g2 = 0.0                # s - 1, only the linear law needs it
-        if mp[0] != KIND_OGDEN:
+            and min(g10, g21) > FAST_GAP * scale and scale > 0.0):
+        # distinct eigenvalues, not inverted: P = F S with S = sum_k S_k N_k from the
+        # principal values S_k = (dW/ds_k) / s_k and the spectral projections N_k of E
+        # (no eigenvectors needed)
+        s0 = math.sqrt(1.0 + 2.0 * ev0)
+        if mp[0] == KIND_OGDEN:
+            S0, S1, S2, w, c2 = _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar,
+                                                     use_pbar)
+        else:
+            s1, s2 = math.sqrt(1.0 + 2.0 * ev1), math.sqrt(1.0 + 2.0 * ev2)
             g0, g1, g2 = 2.0 * ev0 / (1.0 + s0), 2.0 * ev1 / (1.0 + s1), 2.0 * ev2 / (1.0 + s2)
-        q0, q1, q2, w, c2 = _principal(mp, s0, s1, s2, g0, g1, g2, ev0, ev1, ev2, J, Jm1, pbar,
-                                       use_pbar)
-        d01, d02, d12 = ev0 - ev1, ev0 - ev2, ev1 - ev2
-        r = 1.0 / (d01 * d02 * d12)
-        w0 = q0 / s0 * d12 * r
-        w1 = -q1 / s1 * d02 * r
-        w2 = q2 / s2 * d01 * r
-        A2 = w0 + w1 + w2
-        A1 = -(w0 * (ev1 + ev2) + w1 * (ev0 + ev2) + w2 * (ev0 + ev1))
-        A0 = w0 * ev1 * ev2 + w1 * ev0 * ev2 + w2 * ev0 * ev1
-        # E^2
-        q00 = e00 * e00 + e01 * e01 + e02 * e02
-        q11 = e01 * e01 + e11 * e11 + e12 * e12
-        q22 = e02 * e02 + e12 * e12 + e22 * e22
-        q01 = e00 * e01 + e01 * e11 + e02 * e12
-        q02 = e00 * e02 + e01 * e12 + e02 * e22
-        q12 = e01 * e02 + e11 * e12 + e12 * e22
-        S00 = A2 * q00 + A1 * e00 + A0
-        S11 = A2 * q11 + A1 * e11 + A0
-        S22 = A2 * q22 + A1 * e22 + A0
-        S01 = A2 * q01 + A1 * e01
-        S02 = A2 * q02 + A1 * e02
-        S12 = A2 * q12 + A1 * e12
+            q0, q1, q2, w, c2 = _principal(mp, s0, s1, s2, g0, g1, g2, ev0, ev1, ev2, J, Jm1,
+                                           pbar, use_pbar)
+            S0, S1, S2 = q0 / s0, q1 / s1, q2 / s2
+        S00, S11, S22, S01, S02, S12 = _spectral(e00, e01, e02, e11, e12, e22, ev0, ev1, ev2,
+                                                 g10, g21, S0, S1, S2)
         p00 = f00 * S00 + h01 * S01 + h02 * S02
         p01 = f00 * S01 + h01 * S11 + h02 * S12
         p02 = f00 * S02 + h01 * S12 + h02 * S22
