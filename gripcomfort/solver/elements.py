@@ -146,9 +146,62 @@ def sym_eig3(a00, a01, a02, a11, a12, a22):
 
 
 # ------------------------------------------------------------------------------------------------
-# material laws in principal (signed singular value) form
+# inlined expm1 / log1p for the Ogden fast path: a libm call per value (six per point) made the
+# point latency-bound and spilled every live register; these are straight-line code within 2 ulp
+# of libm over the ranges they are used on
 
-@njit(cache=True)
+_LN2_HI = 6.93147180369123816490e-01      # fdlibm's split of ln 2 (k * _LN2_HI is exact)
+_LN2_LO = 1.90821492927058770002e-10
+_INV_LN2 = 1.44269504088896338700e+00
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _expm1(x):
+    """exp(x) - 1: x = k ln2 + r, |r| <= ln2 / 2, Taylor to r^13 (truncation < 2e-17 relative,
+    Estrin's scheme for a short dependency chain), 2^k (1 + em(r)) - 1 = 2^k em + (2^k - 1)
+    (= em for k = 0); branch-free for |x| < 20 (2^k from an integer shift), libm beyond."""
+    if not abs(x) < 20.0:
+        return math.expm1(x)
+    kf = math.floor(x * _INV_LN2 + 0.5)
+    r = (x - kf * _LN2_HI) - kf * _LN2_LO
+    r2 = r * r
+    r4 = r2 * r2
+    r8 = r4 * r4
+    # em = r + r^2 sum_{n=0}^{11} r^n / (n + 2)!
+    c01 = 1 / 2 + r * (1 / 6)
+    c23 = 1 / 24 + r * (1 / 120)
+    c45 = 1 / 720 + r * (1 / 5040)
+    c67 = 1 / 40320 + r * (1 / 362880)
+    c89 = 1 / 3628800 + r * (1 / 39916800)
+    c1011 = 1 / 479001600 + r * (1 / 6227020800)
+    poly = (c01 + r2 * c23) + r4 * (c45 + r2 * c67) + r8 * (c89 + r2 * c1011)
+    em = r + r2 * poly
+    t = float(1 << (int(kf) + 30)) * (1.0 / 1073741824.0)        # 2^k, |k| <= 29
+    return t * em + (t - 1.0)
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _atanh_small(w):
+    """atanh(w) for |w| <= 1/3: w sum_{n=0}^{16} w^(2n) / (2n + 1) (truncation < 2e-17
+    relative), Estrin's scheme."""
+    u = w * w
+    u2 = u * u
+    u4 = u2 * u2
+    u8 = u4 * u4
+    c01 = 1.0 + u * (1 / 3)
+    c23 = 1 / 5 + u * (1 / 7)
+    c45 = 1 / 9 + u * (1 / 11)
+    c67 = 1 / 13 + u * (1 / 15)
+    c89 = 1 / 17 + u * (1 / 19)
+    c1011 = 1 / 21 + u * (1 / 23)
+    c1213 = 1 / 25 + u * (1 / 27)
+    c1415 = 1 / 29 + u * (1 / 31)
+    lo = (c01 + u2 * c23) + u4 * (c45 + u2 * c67)
+    hi = (c89 + u2 * c1011) + u4 * (c1213 + u2 * c1415)
+    return w * (lo + u8 * (hi + u8 * (1 / 33)))
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
 def _volumetric(mp, J, Jm1):
     """U(J), U'(J), U''(J) of LAW42 (Iform 1: K/2 (J-1)^2; Iform 2: K (J - 1 - ln J))."""
     K = mp[P_K]
@@ -219,13 +272,15 @@ def _ogden_dev(mp, s0, s1, s2, l0, l1, l2):
 # The root of largest magnitude of beta^3 - 3 beta = 2 r, |r| <= 1, is 2 - delta (sign of r) with
 # delta(3 - delta)^2 = 2 (1 - |r|), delta in [0, 2 - sqrt 3]: working in delta keeps the small
 # eigenvalue gap sqrt(3 delta (4 - delta)) accurate when two eigenvalues nearly coincide (beta
-# itself, stored near 2, would lose it). delta = u P(u) (u = 1 - |r|, P a degree-3 fit, relative
-# error < 2e-4) polished by two Newton steps (f' >= 6: simple root); no libm call.
-_D0, _D1, _D2, _D3 = (0.22218360458320585, 0.033647725358236145, 0.005579949087176187,
-                      0.00648651024056052)
+# itself, stored near 2, would lose it). delta = u P(u) (u = 1 - |r|, P a degree-8 fit, relative
+# error < 1.5e-8) polished by one Newton step (f' >= 6: simple root; error after it ~1e-16
+# relative); no libm call.
+_D = (0.22222222498468042, 0.032921569385999556, 0.008540403062793763, 0.002663969642544704,
+      0.0011665022921846825, -0.00018161959940229367, 0.0009483047164091696,
+      -0.0005990891646656739, 0.00026692333006607426)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", fastmath={"contract"})
 def sym_eigvals3(a00, a01, a02, a11, a12, a22):
     """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix and the gaps e1 - e0, e2 - e1.
 
@@ -246,8 +301,10 @@ def sym_eigvals3(a00, a01, a02, a11, a12, a22):
     c02 = a01 * a12 - b11 * a02
     r = 0.5 * (b00 * c00 - a01 * c01 + a02 * c02) / (p2 * p)
     u = max(1.0 - abs(r), 0.0)
-    d = u * (_D0 + u * (_D1 + u * (_D2 + u * _D3)))
-    d -= (d * (3.0 - d) ** 2 - 2.0 * u) / (3.0 * (3.0 - d) * (1.0 - d))
+    u2 = u * u
+    u4 = u2 * u2
+    d = u * ((_D[0] + u * _D[1]) + u2 * (_D[2] + u * _D[3])
+             + u4 * ((_D[4] + u * _D[5]) + u2 * (_D[6] + u * _D[7]) + u4 * _D[8]))
     d -= (d * (3.0 - d) ** 2 - 2.0 * u) / (3.0 * (3.0 - d) * (1.0 - d))
     # the other two roots are (-beta +- sq) / 2, beta = 2 - d, sq = sqrt(3 d (4 - d))
     sq = math.sqrt(3.0 * d * (4.0 - d))
@@ -259,7 +316,7 @@ def sym_eigvals3(a00, a01, a02, a11, a12, a22):
     return e0, e0 + p * far, e0 + p * (far + sq), p * far, p * sq
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", fastmath={"contract"})
 def _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar, use_pbar):
     """Principal second Piola-Kirchhoff stresses S_k, energy density and P-wave modulus / rho of
     an Ogden point with Green-strain eigenvalues ev0 < ev1 < ev2 (gaps g10, g21), J > 0 and no
@@ -271,13 +328,15 @@ def _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar, use_pbar):
     S_k = (tau_k + J U'(J)) / C_k. The same values as _principal's dW/ds_k / s_k.
     """
     C0, C1, C2 = 1.0 + 2.0 * ev0, 1.0 + 2.0 * ev1, 1.0 + 2.0 * ev2
-    # l_k2 = ln(C_k / C2) / 2: log1p of -2 (ev2 - ev_k) / C2 near 1 (small strain), the
-    # plain log of the ratio far from 1 (where 1 + x would lose the small C_k)
-    inv2 = 2.0 / C2
-    g20 = g10 + g21
-    r0, r1 = C0 / C2, C1 / C2
-    l02 = 0.5 * (math.log1p(-g20 * inv2) if r0 > 0.5 else math.log(r0))
-    l12 = 0.5 * (math.log1p(-g21 * inv2) if r1 > 0.5 else math.log(r1))
+    # l_k2 = ln(s_k / s2) = 2 atanh(w_k), w_k = (s_k - s2) / (s_k + s2) = -2 (ev2 - ev_k) /
+    # (s_k + s2)^2 in [-1/3, 0] for s_k / s2 >= 1/2 (no cancellation); libm log beyond
+    s0, s1, s2 = math.sqrt(C0), math.sqrt(C1), math.sqrt(C2)
+    a02, a12 = s0 + s2, s1 + s2
+    m2 = -2.0 / (a02 * a02 * a12 * a12)
+    w0 = m2 * (g10 + g21) * (a12 * a12)
+    w1 = m2 * g21 * (a02 * a02)
+    l02 = 2.0 * _atanh_small(w0) if w0 >= -1.0 / 3.0 else math.log(s0 / s2)
+    l12 = 2.0 * _atanh_small(w1) if w1 >= -1.0 / 3.0 else math.log(s1 / s2)
     d2 = -(l02 + l12) * (1.0 / 3.0)
     d0, d1 = l02 + d2, l12 + d2
     t0 = t1 = t2 = 0.0
@@ -290,15 +349,15 @@ def _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar, use_pbar):
         # the two larger of a d_k by expm1, the smallest (r) from exp(a d_r) = 1 / y,
         # y = exp(a (d_i + d_j)) >= 1: no cancellation in y and |error of x_r| <= 2 eps
         if a > 0.0:
-            xi, xj = math.expm1(a * d1), math.expm1(a * d2)
+            xi, xj = _expm1(a * d1), _expm1(a * d2)
         else:
-            xi, xj = math.expm1(a * d0), math.expm1(a * d1)
+            xi, xj = _expm1(a * d0), _expm1(a * d1)
         xij = xi + xj + xi * xj                     # expm1(a (d_i + d_j))
-        y = 1.0 + xij
-        xr = -xij / y
+        iy = 1.0 / (1.0 + xij)
+        xr = -xij * iy
         # sum_k x_k = x_i + x_j + x_r is of second order near identity: summed without the
         # first-order cancellation
-        sx = ((xi + xj) * xij - xi * xj) / y
+        sx = ((xi + xj) * xij - xi * xj) * iy
         if a > 0.0:
             x0, x1, x2 = xr, xi, xj
         else:
@@ -316,19 +375,21 @@ def _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar, use_pbar):
         uu, pv, ktan = _volumetric(mp, J, Jm1)
         w += uu
     pj = pv * J
-    return ((t0 + pj) / C0, (t1 + pj) / C1, (t2 + pj) / C2, w,
-            (ktan + 4.0 * g / 3.0) / mp[P_RHO])
+    ic = 1.0 / (C0 * C1 * C2)
+    return ((t0 + pj) * (C1 * C2 * ic), (t1 + pj) * (C0 * C2 * ic), (t2 + pj) * (C0 * C1 * ic),
+            w, (ktan + 4.0 * g / 3.0) / mp[P_RHO])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", fastmath={"contract"})
 def _spectral(e00, e01, e02, e11, e12, e22, ev0, ev1, ev2, g10, g21, S0, S1, S2):
     """S = sum_k S_k N_k of the symmetric E with distinct eigenvalues ev_k (gaps g10 = ev1 - ev0,
     g21 = ev2 - ev1) by Sylvester's formula: the spectral projections are
     N_k = prod_{j != k} (E - ev_j I) / (ev_k - ev_j), so S = A2 E^2 + A1 E + A0 I."""
     g20 = g10 + g21
-    w0 = S0 / (g10 * g20)
-    w1 = -S1 / (g10 * g21)
-    w2 = S2 / (g20 * g21)
+    ig = 1.0 / (g10 * g20 * g21)
+    w0 = S0 * g21 * ig
+    w1 = -S1 * g20 * ig
+    w2 = S2 * g10 * ig
     A2 = w0 + w1 + w2
     A1 = -(w0 * (ev1 + ev2) + w1 * (ev0 + ev2) + w2 * (ev0 + ev1))
     A0 = w0 * ev1 * ev2 + w1 * ev0 * ev2 + w2 * ev0 * ev1
@@ -376,7 +437,7 @@ def _principal(mp, s0, s1, s2, g0, g1, g2, ev0, ev1, ev2, J, Jm1, pbar, use_pbar
 FAST_GAP = 1e-2
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})     # fused multiply-add only
 def solid_point(mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, pbar, use_pbar):
     """First Piola-Kirchhoff stress of one material point from its displacement gradient H.
 
