@@ -156,12 +156,10 @@ _INV_LN2 = 1.44269504088896338700e+00
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
-def _expm1(x):
-    """exp(x) - 1: x = k ln2 + r, |r| <= ln2 / 2, Taylor to r^13 (truncation < 2e-17 relative,
-    Estrin's scheme for a short dependency chain), 2^k (1 + em(r)) - 1 = 2^k em + (2^k - 1)
-    (= em for k = 0); branch-free for |x| < 20 (2^k from an integer shift), libm beyond."""
-    if not abs(x) < 20.0:
-        return math.expm1(x)
+def _expm1_core(x):
+    """exp(x) - 1 for |x| < 20 (branch-free): x = k ln2 + r, |r| <= ln2 / 2, Taylor to r^13
+    (truncation < 2e-17 relative, Estrin's scheme for a short dependency chain),
+    2^k (1 + em(r)) - 1 = 2^k em + (2^k - 1) (= em for k = 0), 2^k from an integer shift."""
     kf = math.floor(x * _INV_LN2 + 0.5)
     r = (x - kf * _LN2_HI) - kf * _LN2_LO
     r2 = r * r
@@ -178,6 +176,14 @@ def _expm1(x):
     em = r + r2 * poly
     t = float(1 << (int(kf) + 30)) * (1.0 / 1073741824.0)        # 2^k, |k| <= 29
     return t * em + (t - 1.0)
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _expm1(x):
+    """exp(x) - 1 within 2 ulp of libm: _expm1_core for |x| < 20, libm beyond."""
+    if not abs(x) < 20.0:
+        return math.expm1(x)
+    return _expm1_core(x)
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
@@ -281,8 +287,9 @@ _D = (0.22222222498468042, 0.032921569385999556, 0.008540403062793763, 0.0026639
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
-def sym_eigvals3(a00, a01, a02, a11, a12, a22):
-    """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix and the gaps e1 - e0, e2 - e1.
+def _eigvals_core(a00, a01, a02, a11, a12, a22):
+    """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix and the gaps e1 - e0, e2 - e1,
+    branch-free (for batches); meaningful when |A - q I|^2 / 6 > 1e-200 (else see sym_eigvals3).
 
     For strain-sized entries (no scaling against overflow; sym_eig3 scales). A = q I + p B with
     tr B = 0, |B|^2 = 6; the eigenvalues beta of B solve beta^3 - 3 beta = det B = 2 r. The root
@@ -292,15 +299,13 @@ def sym_eigvals3(a00, a01, a02, a11, a12, a22):
     norm = a01 * a01 + a02 * a02 + a12 * a12
     q = (a00 + a11 + a22) * (1.0 / 3.0)
     b00, b11, b22 = a00 - q, a11 - q, a22 - q
-    p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * norm) * (1.0 / 6.0)
-    if p2 <= 0.0:
-        return q, q, q, 0.0, 0.0
+    p2 = max((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * norm) * (1.0 / 6.0), 1e-200)
     p = math.sqrt(p2)
     c00 = b11 * b22 - a12 * a12
     c01 = a01 * b22 - a12 * a02
     c02 = a01 * a12 - b11 * a02
     r = 0.5 * (b00 * c00 - a01 * c01 + a02 * c02) / (p2 * p)
-    u = max(1.0 - abs(r), 0.0)
+    u = min(max(1.0 - abs(r), 0.0), 1.0)
     u2 = u * u
     u4 = u2 * u2
     d = u * ((_D[0] + u * _D[1]) + u2 * (_D[2] + u * _D[3])
@@ -309,11 +314,75 @@ def sym_eigvals3(a00, a01, a02, a11, a12, a22):
     # the other two roots are (-beta +- sq) / 2, beta = 2 - d, sq = sqrt(3 d (4 - d))
     sq = math.sqrt(3.0 * d * (4.0 - d))
     far = 0.5 * (6.0 - 3.0 * d - sq)                # gap between beta and its neighbour
-    if r >= 0.0:
-        e2 = q + p * (2.0 - d)
-        return e2 - p * (far + sq), e2 - p * far, e2, p * sq, p * far
-    e0 = q - p * (2.0 - d)
-    return e0, e0 + p * far, e0 + p * (far + sq), p * far, p * sq
+    pos = r >= 0.0
+    top = q + p * (2.0 - d)
+    bot = q - p * (2.0 - d)
+    e0 = top - p * (far + sq) if pos else bot
+    e1 = top - p * far if pos else bot + p * far
+    e2 = top if pos else bot + p * (far + sq)
+    return e0, e1, e2, p * sq if pos else p * far, p * far if pos else p * sq
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def sym_eigvals3(a00, a01, a02, a11, a12, a22):
+    """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix and the gaps e1 - e0, e2 - e1
+    (_eigvals_core; exactly q, q, q and zero gaps for A = q I)."""
+    if a01 == 0.0 and a02 == 0.0 and a12 == 0.0 and a00 == a11 and a11 == a22:
+        return a00, a00, a00, 0.0, 0.0
+    return _eigvals_core(a00, a01, a02, a11, a12, a22)
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _green_strain(h00, h01, h02, h10, h11, h12, h20, h21, h22):
+    """E = (H + H^T + H^T H) / 2 (6 entries), J = det(I + H) and J - 1 (without cancellation
+    for small strain: tr H + second invariant + det H)."""
+    e00 = h00 + 0.5 * (h00 * h00 + h10 * h10 + h20 * h20)
+    e11 = h11 + 0.5 * (h01 * h01 + h11 * h11 + h21 * h21)
+    e22 = h22 + 0.5 * (h02 * h02 + h12 * h12 + h22 * h22)
+    e01 = 0.5 * (h01 + h10 + h00 * h01 + h10 * h11 + h20 * h21)
+    e02 = 0.5 * (h02 + h20 + h00 * h02 + h10 * h12 + h20 * h22)
+    e12 = 0.5 * (h12 + h21 + h01 * h02 + h11 * h12 + h21 * h22)
+    deth = (h00 * (h11 * h22 - h12 * h21) - h01 * (h10 * h22 - h12 * h20)
+            + h02 * (h10 * h21 - h11 * h20))
+    Jm1 = (h00 + h11 + h22 + h00 * h11 - h01 * h10 + h00 * h22 - h02 * h20
+           + h11 * h22 - h12 * h21 + deth)
+    return e00, e01, e02, e11, e12, e22, 1.0 + Jm1, Jm1
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _log_ratio_args(s0, s1, s2, g10, g21):
+    """w_k = (s_k - s2) / (s_k + s2) = -2 (ev2 - ev_k) / (s_k + s2)^2 (no cancellation), so that
+    ln(s_k / s2) = 2 atanh(w_k); both in [-1/3, 0] when s0 / s2 >= 1/2."""
+    a02, a12 = s0 + s2, s1 + s2
+    m2 = -2.0 / (a02 * a02 * a12 * a12)
+    return m2 * (g10 + g21) * (a12 * a12), m2 * g21 * (a02 * a02)
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _ogden_term(xi, xj, pos):
+    """x_k = lb_k^a - 1 (k = 0, 1, 2) and their sum for one Ogden term from the two larger ones,
+    xi, xj (those of d1, d2 when pos = a > 0, of d0, d1 otherwise): the smallest is
+    1 / y - 1 with y = (1 + xi)(1 + xj) >= 1 (sum of d_k = 0), so no cancellation in y and
+    |error of x_r| <= 2 eps; the sum, of second order near identity, is formed without the
+    first-order cancellation."""
+    xij = xi + xj + xi * xj                         # expm1(a (d_i + d_j))
+    iy = 1.0 / (1.0 + xij)
+    xr = -xij * iy
+    sx = ((xi + xj) * xij - xi * xj) * iy
+    if pos:
+        return xr, xi, xj, sx
+    return xi, xj, xr, sx
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _f_times_s(h00, h01, h02, h10, h11, h12, h20, h21, h22, S00, S11, S22, S01, S02, S12):
+    """P = (I + H) S, row-major."""
+    f00, f11, f22 = 1.0 + h00, 1.0 + h11, 1.0 + h22
+    return (f00 * S00 + h01 * S01 + h02 * S02, f00 * S01 + h01 * S11 + h02 * S12,
+            f00 * S02 + h01 * S12 + h02 * S22, h10 * S00 + f11 * S01 + h12 * S02,
+            h10 * S01 + f11 * S11 + h12 * S12, h10 * S02 + f11 * S12 + h12 * S22,
+            h20 * S00 + h21 * S01 + f22 * S02, h20 * S01 + h21 * S11 + f22 * S12,
+            h20 * S02 + h21 * S12 + f22 * S22)
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
@@ -328,13 +397,8 @@ def _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar, use_pbar):
     S_k = (tau_k + J U'(J)) / C_k. The same values as _principal's dW/ds_k / s_k.
     """
     C0, C1, C2 = 1.0 + 2.0 * ev0, 1.0 + 2.0 * ev1, 1.0 + 2.0 * ev2
-    # l_k2 = ln(s_k / s2) = 2 atanh(w_k), w_k = (s_k - s2) / (s_k + s2) = -2 (ev2 - ev_k) /
-    # (s_k + s2)^2 in [-1/3, 0] for s_k / s2 >= 1/2 (no cancellation); libm log beyond
     s0, s1, s2 = math.sqrt(C0), math.sqrt(C1), math.sqrt(C2)
-    a02, a12 = s0 + s2, s1 + s2
-    m2 = -2.0 / (a02 * a02 * a12 * a12)
-    w0 = m2 * (g10 + g21) * (a12 * a12)
-    w1 = m2 * g21 * (a02 * a02)
+    w0, w1 = _log_ratio_args(s0, s1, s2, g10, g21)      # l_k2 = ln(s_k / s2) = 2 atanh(w_k)
     l02 = 2.0 * _atanh_small(w0) if w0 >= -1.0 / 3.0 else math.log(s0 / s2)
     l12 = 2.0 * _atanh_small(w1) if w1 >= -1.0 / 3.0 else math.log(s1 / s2)
     d2 = -(l02 + l12) * (1.0 / 3.0)
@@ -346,28 +410,15 @@ def _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar, use_pbar):
     for k in range(n):
         mu = mp[P_MU + k]
         a = mp[P_ALPHA + k]
-        # the two larger of a d_k by expm1, the smallest (r) from exp(a d_r) = 1 / y,
-        # y = exp(a (d_i + d_j)) >= 1: no cancellation in y and |error of x_r| <= 2 eps
-        if a > 0.0:
-            xi, xj = _expm1(a * d1), _expm1(a * d2)
-        else:
-            xi, xj = _expm1(a * d0), _expm1(a * d1)
-        xij = xi + xj + xi * xj                     # expm1(a (d_i + d_j))
-        iy = 1.0 / (1.0 + xij)
-        xr = -xij * iy
-        # sum_k x_k = x_i + x_j + x_r is of second order near identity: summed without the
-        # first-order cancellation
-        sx = ((xi + xj) * xij - xi * xj) * iy
-        if a > 0.0:
-            x0, x1, x2 = xr, xi, xj
-        else:
-            x0, x1, x2 = xi, xj, xr
+        pos = a > 0.0
+        x0, x1, x2, sx = _ogden_term(_expm1(a * d1 if pos else a * d0),
+                                     _expm1(a * d2 if pos else a * d1), pos)
         mean = sx * (1.0 / 3.0)
         t0 += mu * (x0 - mean)
         t1 += mu * (x1 - mean)
         t2 += mu * (x2 - mean)
-        w += mu / a * sx
-        g += 0.5 * abs(mu * a) * (1.0 + max(x0, x1, x2))
+        w += (mu / a) * sx
+        g += (0.5 * abs(mu * a)) * (1.0 + max(x0, x1, x2))
     if use_pbar:
         pv = pbar
         ktan = mp[P_K]
@@ -446,21 +497,9 @@ def solid_point(mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, pbar, use_pbar)
     volumetric part of an Ogden material uses the averaged pressure `pbar` instead of U'(J)
     and leaves its energy out (it is counted node by node).
     """
-    # Green strain E = (H + H^T + H^T H) / 2
-    e00 = h00 + 0.5 * (h00 * h00 + h10 * h10 + h20 * h20)
-    e11 = h11 + 0.5 * (h01 * h01 + h11 * h11 + h21 * h21)
-    e22 = h22 + 0.5 * (h02 * h02 + h12 * h12 + h22 * h22)
-    e01 = 0.5 * (h01 + h10 + h00 * h01 + h10 * h11 + h20 * h21)
-    e02 = 0.5 * (h02 + h20 + h00 * h02 + h10 * h12 + h20 * h22)
-    e12 = 0.5 * (h12 + h21 + h01 * h02 + h11 * h12 + h21 * h22)
-    # J - 1 = tr H + second invariant + det H, without cancellation for small strain
-    deth = (h00 * (h11 * h22 - h12 * h21) - h01 * (h10 * h22 - h12 * h20)
-            + h02 * (h10 * h21 - h11 * h20))
-    Jm1 = (h00 + h11 + h22 + h00 * h11 - h01 * h10 + h00 * h22 - h02 * h20
-           + h11 * h22 - h12 * h21 + deth)
-    J = 1.0 + Jm1
+    e00, e01, e02, e11, e12, e22, J, Jm1 = _green_strain(h00, h01, h02, h10, h11, h12, h20, h21,
+                                                         h22)
     f00, f11, f22 = 1.0 + h00, 1.0 + h11, 1.0 + h22
-
     ev0, ev1, ev2, g10, g21 = sym_eigvals3(e00, e01, e02, e11, e12, e22)
     scale = max(abs(ev0), abs(ev2))
     if (J > 0.0 and 1.0 + 2.0 * ev0 > S_CLAMP * S_CLAMP
@@ -480,15 +519,8 @@ def solid_point(mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, pbar, use_pbar)
             S0, S1, S2 = q0 / s0, q1 / s1, q2 / s2
         S00, S11, S22, S01, S02, S12 = _spectral(e00, e01, e02, e11, e12, e22, ev0, ev1, ev2,
                                                  g10, g21, S0, S1, S2)
-        p00 = f00 * S00 + h01 * S01 + h02 * S02
-        p01 = f00 * S01 + h01 * S11 + h02 * S12
-        p02 = f00 * S02 + h01 * S12 + h02 * S22
-        p10 = h10 * S00 + f11 * S01 + h12 * S02
-        p11 = h10 * S01 + f11 * S11 + h12 * S12
-        p12 = h10 * S02 + f11 * S12 + h12 * S22
-        p20 = h20 * S00 + h21 * S01 + f22 * S02
-        p21 = h20 * S01 + h21 * S11 + f22 * S12
-        p22 = h20 * S02 + h21 * S12 + f22 * S22
+        p00, p01, p02, p10, p11, p12, p20, p21, p22 = _f_times_s(
+            h00, h01, h02, h10, h11, h12, h20, h21, h22, S00, S11, S22, S01, S02, S12)
         return p00, p01, p02, p10, p11, p12, p20, p21, p22, w, c2, s0, J
 
     # general path: eigenvectors (repeated eigenvalues, inverted or nearly flat elements)
@@ -565,88 +597,245 @@ def solid_point(mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, pbar, use_pbar)
 
 
 # ------------------------------------------------------------------------------------------------
+# Ogden fast path on a batch of BATCH tets at once (structure of arrays): the material point is a
+# long chain of dependent operations, so one tet at a time leaves the core waiting; the same code
+# written branch-free over BATCH lanes is compiled to AVX-512/AVX2 vector instructions (about
+# 20 ns per tet for strain, eigenvalues, logarithms and exponentials instead of 130). Lanes it
+# cannot take (repeated eigenvalues, inverted or flat tets, stretches out of the polynomial
+# ranges) are flagged and go through solid_point.
+
+BATCH = 8
+# rows of the batch buffer (each BATCH wide)
+_R_H = 0            # 9 rows: H, row-major
+_R_PBAR = 9
+_R_P = 10           # 9 rows: P, row-major
+_R_W, _R_C2, _R_S0, _R_J, _R_OK = 19, 20, 21, 22, 23
+_R_D, _R_C, _R_EV, _R_G, _R_T = 24, 27, 30, 33, 35       # 3, 3, 3, 2, 3 rows
+_R_WD, _R_GS, _R_JM1 = 38, 39, 40
+BATCH_ROWS = 41
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _ogden_batch(mp, buf, use_pbar):
+    """P, W, c^2, s0, J and an eligibility flag of BATCH Ogden points (material row mp) from
+    their displacement gradients in buf, by the formulas of solid_point's fast path."""
+    K = mp[P_K]
+    for j in range(BATCH):
+        h00, h01, h02 = buf[_R_H * BATCH + j], buf[(_R_H + 1) * BATCH + j], buf[(_R_H + 2) * BATCH + j]
+        h10, h11, h12 = buf[(_R_H + 3) * BATCH + j], buf[(_R_H + 4) * BATCH + j], buf[(_R_H + 5) * BATCH + j]
+        h20, h21, h22 = buf[(_R_H + 6) * BATCH + j], buf[(_R_H + 7) * BATCH + j], buf[(_R_H + 8) * BATCH + j]
+        e00, e01, e02, e11, e12, e22, J, Jm1 = _green_strain(h00, h01, h02, h10, h11, h12, h20,
+                                                             h21, h22)
+        ev0, ev1, ev2, g10, g21 = _eigvals_core(e00, e01, e02, e11, e12, e22)
+        scale = max(abs(ev0), abs(ev2))
+        C0, C1, C2 = 1.0 + 2.0 * ev0, 1.0 + 2.0 * ev1, 1.0 + 2.0 * ev2
+        s0, s1, s2 = math.sqrt(max(C0, 1e-300)), math.sqrt(max(C1, 1e-300)), math.sqrt(max(C2, 1e-300))
+        w0, w1 = _log_ratio_args(s0, s1, s2, g10, g21)
+        ok = ((J > 0.0) & (C0 > S_CLAMP * S_CLAMP) & (min(g10, g21) > FAST_GAP * scale)
+              & (scale > 0.0) & (w0 >= -1.0 / 3.0))
+        l02 = 2.0 * _atanh_small(w0)
+        l12 = 2.0 * _atanh_small(w1)
+        d2 = -(l02 + l12) * (1.0 / 3.0)
+        buf[_R_D * BATCH + j] = l02 + d2
+        buf[(_R_D + 1) * BATCH + j] = l12 + d2
+        buf[(_R_D + 2) * BATCH + j] = d2
+        buf[_R_C * BATCH + j] = C0
+        buf[(_R_C + 1) * BATCH + j] = C1
+        buf[(_R_C + 2) * BATCH + j] = C2
+        buf[_R_EV * BATCH + j] = ev0
+        buf[(_R_EV + 1) * BATCH + j] = ev1
+        buf[(_R_EV + 2) * BATCH + j] = ev2
+        buf[_R_G * BATCH + j] = g10
+        buf[(_R_G + 1) * BATCH + j] = g21
+        buf[_R_T * BATCH + j] = 0.0
+        buf[(_R_T + 1) * BATCH + j] = 0.0
+        buf[(_R_T + 2) * BATCH + j] = 0.0
+        buf[_R_WD * BATCH + j] = 0.0
+        buf[_R_GS * BATCH + j] = 0.0
+        buf[_R_S0 * BATCH + j] = s0
+        buf[_R_J * BATCH + j] = J
+        buf[_R_JM1 * BATCH + j] = Jm1
+        buf[_R_OK * BATCH + j] = 1.0 if ok else 0.0
+    for k in range(int(mp[P_NTERMS])):
+        mu = mp[P_MU + k]
+        a = mp[P_ALPHA + k]
+        mua = mu / a
+        hmua = 0.5 * abs(mu * a)
+        pos = a > 0.0
+        for j in range(BATCH):
+            d0, d1, d2 = buf[_R_D * BATCH + j], buf[(_R_D + 1) * BATCH + j], buf[(_R_D + 2) * BATCH + j]
+            yi = a * d1 if pos else a * d0
+            yj = a * d2 if pos else a * d1
+            okx = (abs(yi) < 20.0) & (abs(yj) < 20.0)
+            x0, x1, x2, sx = _ogden_term(_expm1_core(min(max(yi, -20.0), 20.0)),
+                                         _expm1_core(min(max(yj, -20.0), 20.0)), pos)
+            mean = sx * (1.0 / 3.0)
+            buf[_R_T * BATCH + j] += mu * (x0 - mean)
+            buf[(_R_T + 1) * BATCH + j] += mu * (x1 - mean)
+            buf[(_R_T + 2) * BATCH + j] += mu * (x2 - mean)
+            buf[_R_WD * BATCH + j] += mua * sx
+            buf[_R_GS * BATCH + j] += hmua * (1.0 + max(x0, x1, x2))
+            if not okx:
+                buf[_R_OK * BATCH + j] = 0.0
+    iform2 = mp[P_IFORM] == 2.0
+    rho = mp[P_RHO]
+    for j in range(BATCH):
+        J, Jm1 = buf[_R_J * BATCH + j], buf[_R_JM1 * BATCH + j]
+        w = buf[_R_WD * BATCH + j]
+        if use_pbar:
+            pv = buf[_R_PBAR * BATCH + j]
+        elif iform2:
+            # K (J - 1 - ln J) with ln J = 2 atanh(Jm1 / (2 + J - 1)), J in [1/2, 2]
+            wj = Jm1 / (2.0 + Jm1)
+            if not (abs(wj) <= 1.0 / 3.0 and J >= J_CLAMP):
+                buf[_R_OK * BATCH + j] = 0.0
+            w += K * (Jm1 - 2.0 * _atanh_small(min(max(wj, -1.0 / 3.0), 1.0 / 3.0)))
+            pv = K * Jm1 / J
+        else:
+            w += 0.5 * K * Jm1 * Jm1
+            pv = K * Jm1
+        ktan = K / (J * J) if (iform2 and not use_pbar) else K
+        C0, C1, C2 = buf[_R_C * BATCH + j], buf[(_R_C + 1) * BATCH + j], buf[(_R_C + 2) * BATCH + j]
+        pj = pv * J
+        ic = 1.0 / (C0 * C1 * C2)
+        S0 = (buf[_R_T * BATCH + j] + pj) * (C1 * C2 * ic)
+        S1 = (buf[(_R_T + 1) * BATCH + j] + pj) * (C0 * C2 * ic)
+        S2 = (buf[(_R_T + 2) * BATCH + j] + pj) * (C0 * C1 * ic)
+        h00, h01, h02 = buf[_R_H * BATCH + j], buf[(_R_H + 1) * BATCH + j], buf[(_R_H + 2) * BATCH + j]
+        h10, h11, h12 = buf[(_R_H + 3) * BATCH + j], buf[(_R_H + 4) * BATCH + j], buf[(_R_H + 5) * BATCH + j]
+        h20, h21, h22 = buf[(_R_H + 6) * BATCH + j], buf[(_R_H + 7) * BATCH + j], buf[(_R_H + 8) * BATCH + j]
+        e00, e01, e02, e11, e12, e22, _, _ = _green_strain(h00, h01, h02, h10, h11, h12, h20, h21,
+                                                           h22)
+        S00, S11, S22, S01, S02, S12 = _spectral(
+            e00, e01, e02, e11, e12, e22, buf[_R_EV * BATCH + j], buf[(_R_EV + 1) * BATCH + j],
+            buf[(_R_EV + 2) * BATCH + j], buf[_R_G * BATCH + j], buf[(_R_G + 1) * BATCH + j],
+            S0, S1, S2)
+        p00, p01, p02, p10, p11, p12, p20, p21, p22 = _f_times_s(
+            h00, h01, h02, h10, h11, h12, h20, h21, h22, S00, S11, S22, S01, S02, S12)
+        buf[_R_P * BATCH + j] = p00
+        buf[(_R_P + 1) * BATCH + j] = p01
+        buf[(_R_P + 2) * BATCH + j] = p02
+        buf[(_R_P + 3) * BATCH + j] = p10
+        buf[(_R_P + 4) * BATCH + j] = p11
+        buf[(_R_P + 5) * BATCH + j] = p12
+        buf[(_R_P + 6) * BATCH + j] = p20
+        buf[(_R_P + 7) * BATCH + j] = p21
+        buf[(_R_P + 8) * BATCH + j] = p22
+        buf[_R_W * BATCH + j] = w
+        buf[_R_C2 * BATCH + j] = (ktan + 4.0 * buf[_R_GS * BATCH + j] / 3.0) / rho
+
+
+# ------------------------------------------------------------------------------------------------
 # 4-node tetrahedra
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def tet_forces_kernel(tet_nodes, tet_inv_dm, tet_volume, tet_h0, tet_mscale, tet_mat, mat_params,
                       x0, x, f, use_pbar, node_p, store_p, out_p):
     """Subtract the tet internal forces from f; return (energy, max c^2/h^2, inverted count).
 
     f_a = -V0 P grad N_a, grad N_a (a = 1..3) the rows of Dm^-1, f_0 = -(f_1 + f_2 + f_3).
+    Tets are taken BATCH at a time: H of all, then the Ogden fast path (_ogden_batch) once per
+    Ogden material present in the batch, solid_point for the lanes it does not take; a tet's
+    result does not depend on its batch.
     """
     energy = 0.0
     rate = 0.0
     inverted = 0
-    for e in range(tet_nodes.shape[0]):
-        n0, n1, n2, n3 = tet_nodes[e, 0], tet_nodes[e, 1], tet_nodes[e, 2], tet_nodes[e, 3]
-        u00 = x[n0, 0] - x0[n0, 0]
-        u01 = x[n0, 1] - x0[n0, 1]
-        u02 = x[n0, 2] - x0[n0, 2]
-        # displacement differences Du (columns: nodes 1..3 minus node 0)
-        d00 = x[n1, 0] - x0[n1, 0] - u00
-        d10 = x[n1, 1] - x0[n1, 1] - u01
-        d20 = x[n1, 2] - x0[n1, 2] - u02
-        d01 = x[n2, 0] - x0[n2, 0] - u00
-        d11 = x[n2, 1] - x0[n2, 1] - u01
-        d21 = x[n2, 2] - x0[n2, 2] - u02
-        d02 = x[n3, 0] - x0[n3, 0] - u00
-        d12 = x[n3, 1] - x0[n3, 1] - u01
-        d22 = x[n3, 2] - x0[n3, 2] - u02
-        B = tet_inv_dm[e]
-        b00, b01, b02 = B[0, 0], B[0, 1], B[0, 2]
-        b10, b11, b12 = B[1, 0], B[1, 1], B[1, 2]
-        b20, b21, b22 = B[2, 0], B[2, 1], B[2, 2]
-        # H = Du Dm^-1
-        h00 = d00 * b00 + d01 * b10 + d02 * b20
-        h01 = d00 * b01 + d01 * b11 + d02 * b21
-        h02 = d00 * b02 + d01 * b12 + d02 * b22
-        h10 = d10 * b00 + d11 * b10 + d12 * b20
-        h11 = d10 * b01 + d11 * b11 + d12 * b21
-        h12 = d10 * b02 + d11 * b12 + d12 * b22
-        h20 = d20 * b00 + d21 * b10 + d22 * b20
-        h21 = d20 * b01 + d21 * b11 + d22 * b21
-        h22 = d20 * b02 + d21 * b12 + d22 * b22
-        mp = mat_params[tet_mat[e]]
-        pbar = 0.0
-        if use_pbar:
-            pbar = 0.25 * (node_p[n0] + node_p[n1] + node_p[n2] + node_p[n3])
-        p00, p01, p02, p10, p11, p12, p20, p21, p22, w, c2, smin, J = solid_point(
-            mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, pbar,
-            use_pbar and mp[0] == KIND_OGDEN)
-        V = tet_volume[e]
-        energy += V * w
-        if J <= 0.0:
-            inverted += 1
-        h = tet_h0[e] * max(smin, 0.1)
-        r = c2 / (h * h * tet_mscale[e])
-        if r > rate:
-            rate = r
-        if store_p:
-            out_p[e, 0, 0], out_p[e, 0, 1], out_p[e, 0, 2] = p00, p01, p02
-            out_p[e, 1, 0], out_p[e, 1, 1], out_p[e, 1, 2] = p10, p11, p12
-            out_p[e, 2, 0], out_p[e, 2, 1], out_p[e, 2, 2] = p20, p21, p22
-        # forces on nodes 1..3: V P B^T
-        f10 = V * (p00 * b00 + p01 * b01 + p02 * b02)
-        f11 = V * (p10 * b00 + p11 * b01 + p12 * b02)
-        f12 = V * (p20 * b00 + p21 * b01 + p22 * b02)
-        f20 = V * (p00 * b10 + p01 * b11 + p02 * b12)
-        f21 = V * (p10 * b10 + p11 * b11 + p12 * b12)
-        f22 = V * (p20 * b10 + p21 * b11 + p22 * b12)
-        f30 = V * (p00 * b20 + p01 * b21 + p02 * b22)
-        f31 = V * (p10 * b20 + p11 * b21 + p12 * b22)
-        f32 = V * (p20 * b20 + p21 * b21 + p22 * b22)
-        f[n1, 0] -= f10
-        f[n1, 1] -= f11
-        f[n1, 2] -= f12
-        f[n2, 0] -= f20
-        f[n2, 1] -= f21
-        f[n2, 2] -= f22
-        f[n3, 0] -= f30
-        f[n3, 1] -= f31
-        f[n3, 2] -= f32
-        f[n0, 0] += f10 + f20 + f30
-        f[n0, 1] += f11 + f21 + f31
-        f[n0, 2] += f12 + f22 + f32
+    m = tet_nodes.shape[0]
+    buf = np.zeros(BATCH_ROWS * BATCH)         # one small buffer per call, not per element
+    done = np.zeros(BATCH, dtype=np.bool_)
+    for start in range(0, m, BATCH):
+        nb = min(BATCH, m - start)
+        for j in range(BATCH):
+            done[j] = j >= nb
+            if j >= nb:
+                for r in range(9):
+                    buf[(_R_H + r) * BATCH + j] = 0.0
+                continue
+            e = start + j
+            n0, n1, n2, n3 = tet_nodes[e, 0], tet_nodes[e, 1], tet_nodes[e, 2], tet_nodes[e, 3]
+            B = tet_inv_dm[e]
+            for i in range(3):
+                # H = Du Dm^-1, Du the displacement differences (columns: nodes 1..3 minus node 0)
+                u0 = x[n0, i] - x0[n0, i]
+                d0 = x[n1, i] - x0[n1, i] - u0
+                d1 = x[n2, i] - x0[n2, i] - u0
+                d2 = x[n3, i] - x0[n3, i] - u0
+                buf[(_R_H + 3 * i) * BATCH + j] = d0 * B[0, 0] + d1 * B[1, 0] + d2 * B[2, 0]
+                buf[(_R_H + 3 * i + 1) * BATCH + j] = d0 * B[0, 1] + d1 * B[1, 1] + d2 * B[2, 1]
+                buf[(_R_H + 3 * i + 2) * BATCH + j] = d0 * B[0, 2] + d1 * B[1, 2] + d2 * B[2, 2]
+            pbar = 0.0
+            if use_pbar:
+                pbar = 0.25 * (node_p[n0] + node_p[n1] + node_p[n2] + node_p[n3])
+            buf[_R_PBAR * BATCH + j] = pbar
+        for j0 in range(nb):
+            if done[j0]:
+                continue
+            mi = tet_mat[start + j0]
+            mp = mat_params[mi]
+            ogden = mp[0] == KIND_OGDEN
+            if ogden:
+                _ogden_batch(mp, buf, use_pbar)
+            for j in range(j0, nb):
+                e = start + j
+                if done[j] or tet_mat[e] != mi:
+                    continue
+                done[j] = True
+                if ogden and buf[_R_OK * BATCH + j] != 0.0:
+                    p00, p01, p02 = (buf[_R_P * BATCH + j], buf[(_R_P + 1) * BATCH + j],
+                                     buf[(_R_P + 2) * BATCH + j])
+                    p10, p11, p12 = (buf[(_R_P + 3) * BATCH + j], buf[(_R_P + 4) * BATCH + j],
+                                     buf[(_R_P + 5) * BATCH + j])
+                    p20, p21, p22 = (buf[(_R_P + 6) * BATCH + j], buf[(_R_P + 7) * BATCH + j],
+                                     buf[(_R_P + 8) * BATCH + j])
+                    w, c2 = buf[_R_W * BATCH + j], buf[_R_C2 * BATCH + j]
+                    smin, J = buf[_R_S0 * BATCH + j], buf[_R_J * BATCH + j]
+                else:
+                    p00, p01, p02, p10, p11, p12, p20, p21, p22, w, c2, smin, J = solid_point(
+                        mp, buf[_R_H * BATCH + j], buf[(_R_H + 1) * BATCH + j],
+                        buf[(_R_H + 2) * BATCH + j], buf[(_R_H + 3) * BATCH + j],
+                        buf[(_R_H + 4) * BATCH + j], buf[(_R_H + 5) * BATCH + j],
+                        buf[(_R_H + 6) * BATCH + j], buf[(_R_H + 7) * BATCH + j],
+                        buf[(_R_H + 8) * BATCH + j], buf[_R_PBAR * BATCH + j], use_pbar and ogden)
+                V = tet_volume[e]
+                energy += V * w
+                if J <= 0.0:
+                    inverted += 1
+                h = tet_h0[e] * max(smin, 0.1)
+                r = c2 / (h * h * tet_mscale[e])
+                if r > rate:
+                    rate = r
+                if store_p:
+                    out_p[e, 0, 0], out_p[e, 0, 1], out_p[e, 0, 2] = p00, p01, p02
+                    out_p[e, 1, 0], out_p[e, 1, 1], out_p[e, 1, 2] = p10, p11, p12
+                    out_p[e, 2, 0], out_p[e, 2, 1], out_p[e, 2, 2] = p20, p21, p22
+                # forces on nodes 1..3: V P B^T
+                B = tet_inv_dm[e]
+                b00, b01, b02 = B[0, 0], B[0, 1], B[0, 2]
+                b10, b11, b12 = B[1, 0], B[1, 1], B[1, 2]
+                b20, b21, b22 = B[2, 0], B[2, 1], B[2, 2]
+                f10 = V * (p00 * b00 + p01 * b01 + p02 * b02)
+                f11 = V * (p10 * b00 + p11 * b01 + p12 * b02)
+                f12 = V * (p20 * b00 + p21 * b01 + p22 * b02)
+                f20 = V * (p00 * b10 + p01 * b11 + p02 * b12)
+                f21 = V * (p10 * b10 + p11 * b11 + p12 * b12)
+                f22 = V * (p20 * b10 + p21 * b11 + p22 * b12)
+                f30 = V * (p00 * b20 + p01 * b21 + p02 * b22)
+                f31 = V * (p10 * b20 + p11 * b21 + p12 * b22)
+                f32 = V * (p20 * b20 + p21 * b21 + p22 * b22)
+                n0, n1, n2, n3 = tet_nodes[e, 0], tet_nodes[e, 1], tet_nodes[e, 2], tet_nodes[e, 3]
+                f[n1, 0] -= f10
+                f[n1, 1] -= f11
+                f[n1, 2] -= f12
+                f[n2, 0] -= f20
+                f[n2, 1] -= f21
+                f[n2, 2] -= f22
+                f[n3, 0] -= f30
+                f[n3, 1] -= f31
+                f[n3, 2] -= f32
+                f[n0, 0] += f10 + f20 + f30
+                f[n0, 1] += f11 + f21 + f31
+                f[n0, 2] += f12 + f22 + f32
     return energy, rate, inverted
 
 
