@@ -277,8 +277,9 @@ def _ogden_dev(mp, s0, s1, s2, l0, l1, l2):
 
 # The root of largest magnitude of beta^3 - 3 beta = 2 r, |r| <= 1, is 2 - delta (sign of r) with
 # delta(3 - delta)^2 = 2 (1 - |r|), delta in [0, 2 - sqrt 3]: working in delta keeps the small
-# eigenvalue gap sqrt(3 delta (4 - delta)) accurate when two eigenvalues nearly coincide (beta
-# itself, stored near 2, would lose it). delta = u P(u) (u = 1 - |r|, P a degree-8 fit, relative
+# eigenvalue gap sqrt(3 delta (4 - delta)) as accurate as the input r allows (as the arccos form
+# did; beta itself, stored near 2, would lose a further factor of ~20 there: measured).
+# delta = u P(u) (u = 1 - |r|, P a degree-8 fit, relative
 # error < 1.5e-8) polished by one Newton step (f' >= 6: simple root; error after it ~1e-16
 # relative); no libm call.
 _D = (0.22222222498468042, 0.032921569385999556, 0.008540403062793763, 0.002663969642544704,
@@ -288,8 +289,8 @@ _D = (0.22222222498468042, 0.032921569385999556, 0.008540403062793763, 0.0026639
 
 @njit(cache=True, inline="always", fastmath={"contract"})
 def _eigvals_core(a00, a01, a02, a11, a12, a22):
-    """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix and the gaps e1 - e0, e2 - e1,
-    branch-free (for batches); meaningful when |A - q I|^2 / 6 > 1e-200 (else see sym_eigvals3).
+    """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix, the gaps e1 - e0, e2 - e1 and
+    p^2 = |A - q I|^2 / 6, branch-free (for batches); meaningful for p^2 > 1e-200.
 
     For strain-sized entries (no scaling against overflow; sym_eig3 scales). A = q I + p B with
     tr B = 0, |B|^2 = 6; the eigenvalues beta of B solve beta^3 - 3 beta = det B = 2 r. The root
@@ -299,7 +300,8 @@ def _eigvals_core(a00, a01, a02, a11, a12, a22):
     norm = a01 * a01 + a02 * a02 + a12 * a12
     q = (a00 + a11 + a22) * (1.0 / 3.0)
     b00, b11, b22 = a00 - q, a11 - q, a22 - q
-    p2 = max((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * norm) * (1.0 / 6.0), 1e-200)
+    p2raw = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * norm) * (1.0 / 6.0)
+    p2 = max(p2raw, 1e-200)
     p = math.sqrt(p2)
     c00 = b11 * b22 - a12 * a12
     c01 = a01 * b22 - a12 * a02
@@ -320,16 +322,18 @@ def _eigvals_core(a00, a01, a02, a11, a12, a22):
     e0 = top - p * (far + sq) if pos else bot
     e1 = top - p * far if pos else bot + p * far
     e2 = top if pos else bot + p * (far + sq)
-    return e0, e1, e2, p * sq if pos else p * far, p * far if pos else p * sq
+    return e0, e1, e2, p * sq if pos else p * far, p * far if pos else p * sq, p2raw
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
 def sym_eigvals3(a00, a01, a02, a11, a12, a22):
     """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix and the gaps e1 - e0, e2 - e1
-    (_eigvals_core; exactly q, q, q and zero gaps for A = q I)."""
-    if a01 == 0.0 and a02 == 0.0 and a12 == 0.0 and a00 == a11 and a11 == a22:
-        return a00, a00, a00, 0.0, 0.0
-    return _eigvals_core(a00, a01, a02, a11, a12, a22)
+    (_eigvals_core; q, q, q and zero gaps when A - q I is below 1e-100)."""
+    e0, e1, e2, g10, g21, p2 = _eigvals_core(a00, a01, a02, a11, a12, a22)
+    if not p2 > 1e-200:
+        q = (a00 + a11 + a22) * (1.0 / 3.0)
+        return q, q, q, 0.0, 0.0
+    return e0, e1, e2, g10, g21
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
@@ -626,13 +630,13 @@ def _ogden_batch(mp, buf, use_pbar):
         h20, h21, h22 = buf[(_R_H + 6) * BATCH + j], buf[(_R_H + 7) * BATCH + j], buf[(_R_H + 8) * BATCH + j]
         e00, e01, e02, e11, e12, e22, J, Jm1 = _green_strain(h00, h01, h02, h10, h11, h12, h20,
                                                              h21, h22)
-        ev0, ev1, ev2, g10, g21 = _eigvals_core(e00, e01, e02, e11, e12, e22)
+        ev0, ev1, ev2, g10, g21, p2 = _eigvals_core(e00, e01, e02, e11, e12, e22)
         scale = max(abs(ev0), abs(ev2))
         C0, C1, C2 = 1.0 + 2.0 * ev0, 1.0 + 2.0 * ev1, 1.0 + 2.0 * ev2
         s0, s1, s2 = math.sqrt(max(C0, 1e-300)), math.sqrt(max(C1, 1e-300)), math.sqrt(max(C2, 1e-300))
         w0, w1 = _log_ratio_args(s0, s1, s2, g10, g21)
         ok = ((J > 0.0) & (C0 > S_CLAMP * S_CLAMP) & (min(g10, g21) > FAST_GAP * scale)
-              & (scale > 0.0) & (w0 >= -1.0 / 3.0))
+              & (p2 > 1e-200) & (w0 >= -1.0 / 3.0))
         l02 = 2.0 * _atanh_small(w0)
         l12 = 2.0 * _atanh_small(w1)
         d2 = -(l02 + l12) * (1.0 / 3.0)

@@ -124,3 +124,126 @@ def test_parallel_tet_kernel_matches_serial():
         assert np.allclose(f, out[0][0], rtol=0, atol=1e-13 * np.abs(out[0][0]).max())
         assert res[0] == pytest.approx(out[0][1][0], rel=1e-12)
         assert res[1] == out[0][1][1] and res[2] == out[0][1][2]
+
+
+def test_closed_form_eigenvalues_and_gaps():
+    """sym_eigvals3 (Newton on the characteristic cubic) gives the eigenvalues of an independent
+    solver and the gaps e1 - e0, e2 - e1 within the conditioning of a cubic root: an error of a
+    few eps * spread^2 / (smallest gap) (the arccos form it replaced had the same), down to a
+    gap of 1e-6 of the spread; a wrong root or a lost sign fails by orders of magnitude."""
+    from gripcomfort.solver.elements import sym_eigvals3
+    eps = np.finfo(float).eps
+    rng = np.random.default_rng(7)
+    cases = []
+    for _ in range(300):
+        B = rng.normal(size=(3, 3))
+        cases.append(0.1 * (B + B.T))
+    for rel in (1e-2, 1e-4, 1e-6):
+        for _ in range(50):
+            Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+            ev = np.array([-0.3, 0.1, 0.1 + 0.4 * rel])
+            cases.append(Q @ np.diag(ev if rng.random() < 0.5 else -ev[::-1]) @ Q.T)
+    for A in cases:
+        A = 0.5 * (A + A.T)
+        e0, e1, e2, g10, g21 = sym_eigvals3(A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2])
+        ref = np.linalg.eigvalsh(A)
+        gaps = np.diff(ref)
+        spread = ref[2] - ref[0]
+        tol = 8 * eps * (spread ** 2 / gaps.min() + np.abs(ref).max())
+        assert np.abs(np.array([e0, e1, e2]) - ref).max() <= tol
+        assert np.abs(np.array([g10, g21]) - gaps).max() <= tol
+    assert sym_eigvals3(0.2, 0.0, 0.0, 0.2, 0.0, 0.2) == (0.2, 0.2, 0.2, 0.0, 0.0)
+
+
+def test_inlined_expm1_and_atanh_match_libm():
+    """The branch-free expm1 (|x| < 20) and atanh (|w| <= 1/3) used by the Ogden fast path are
+    within 4 ulp of numpy's libm, including tiny arguments (relative precision near 0)."""
+    from numba import njit
+    from gripcomfort.solver.elements import _atanh_small, _expm1, _expm1_core
+
+    @njit
+    def evaluate(x, w, a, b, c):
+        for i in range(x.size):
+            a[i] = _expm1_core(x[i])
+            c[i] = _expm1(x[i] * 3.0)
+        for i in range(w.size):
+            b[i] = _atanh_small(w[i])
+
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(-19.9, 19.9, 20000), rng.uniform(-1e-6, 1e-6, 2000),
+                        [0.0, 1e-300, 0.3465735902799, -0.3465735902799]])
+    w = np.concatenate([rng.uniform(-1 / 3, 1 / 3, 20000), rng.uniform(-1e-8, 1e-8, 2000)])
+    a, b, c = np.empty_like(x), np.empty_like(w), np.empty_like(x)
+    evaluate(x, w, a, b, c)
+    ulp = lambda got, ref: np.abs(got - ref) / np.spacing(np.maximum(np.abs(ref), 1e-300))
+    assert ulp(a, np.expm1(x)).max() <= 4
+    assert ulp(c, np.expm1(3.0 * x)).max() <= 4                 # libm beyond |x| = 20
+    assert ulp(b, np.arctanh(w)).max() <= 4
+
+
+def _mixed_model():
+    """A distorted block with three materials interleaved (two Ogden, one linear elastic, one
+    Ogden with Iform 2), so that batches hold mixed materials."""
+    from gripcomfort.solver.blocks import box_tets, distort_interior
+    from gripcomfort.solver.model import ModelBuilder
+    X, T = box_tets((4, 3, 3))
+    X, _ = distort_interior(X, 0.05)
+    b = ModelBuilder()
+    b.add_nodes(X)
+    mats_ = [mats.ogden(1e-6, [15.7e-6, 9.32e-6], [-1.21, 9.34], nu=0.48),
+             mats.elastic(1e-6, 1e-4, 0.3),
+             mats.ogden(1e-6, [2e-5], [2.0], nu=0.45, iform=2)]
+    which = np.random.default_rng(1).integers(0, 3, len(T))
+    for k, m in enumerate(mats_):
+        b.add_tets(T[which == k], b.add_material(m))
+    return X, b
+
+
+@pytest.mark.parametrize("pressure_average", [False, True])
+def test_batched_tet_kernel_equals_material_point(pressure_average):
+    """The batched kernel gives, tet by tet, the P of solid_point (the scalar material point)
+    and a tet's P does not depend on the batch it falls in (the kernel run on the tets shifted
+    by three gives the same P bit for bit). Lanes the batch cannot take (undeformed tets with
+    a zero strain, an inverted tet, large stretches) are part of the mix."""
+    from gripcomfort.solver import elements
+    from gripcomfort.solver.model import State
+    X, b = _mixed_model()
+    model = b.finalize(pressure_average=pressure_average)
+    state = State(model)
+    rng = np.random.default_rng(2)
+    state.node_x[:] = X + 0.04 * rng.normal(size=X.shape)
+    state.node_x[X[:, 0] <= 1.0] = X[X[:, 0] <= 1.0]           # a strain-free end
+    state.node_x[-1] += [0.0, 0.0, -1.6]                         # a large / inverting stretch
+    if pressure_average:
+        elements.tet_nodal_pressure_kernel(model.tet_nodes, model.tet_volume, model.tet_mat,
+                                           model.mat_params, model.node_vol0, state.node_x,
+                                           state.node_vol, state.node_p)
+    m = model
+
+    def run(sl):
+        P = np.zeros((len(m.tet_nodes[sl]), 3, 3))
+        f = np.zeros_like(X)
+        res = elements.tet_forces_kernel(
+            m.tet_nodes[sl], m.tet_inv_dm[sl], m.tet_volume[sl], m.tet_h0[sl], m.tet_mscale[sl],
+            m.tet_mat[sl], m.mat_params, m.node_x, state.node_x, f, pressure_average,
+            state.node_p, True, P)
+        return P, f, res
+
+    P, f, (energy, rate, inverted) = run(slice(None))
+    assert inverted >= 1
+    P3, _, _ = run(slice(3, None))
+    assert np.array_equal(P3, P[3:])
+    x, X0 = state.node_x[m.tet_nodes], m.node_x[m.tet_nodes]
+    Ds = np.stack([x[:, k] - x[:, 0] - (X0[:, k] - X0[:, 0]) for k in (1, 2, 3)], axis=2)
+    H = Ds @ m.tet_inv_dm
+    w_sum = 0.0
+    for e in range(m.tet_count):
+        mp = m.mat_params[m.tet_mat[e]]
+        ogden = mp[0] == mats.KIND_OGDEN
+        pbar = 0.25 * state.node_p[m.tet_nodes[e]].sum() if pressure_average else 0.0
+        r = elements.solid_point(mp, *H[e].ravel(), pbar, pressure_average and ogden)
+        ref = np.array(r[:9]).reshape(3, 3)
+        assert np.abs(P[e] - ref).max() <= 1e-13 * max(np.abs(ref).max(), 1e-300)
+        w_sum += m.tet_volume[e] * r[9]
+    assert energy == pytest.approx(w_sum, rel=1e-12)
+    assert np.allclose(f.sum(axis=0), 0.0, atol=1e-12 * np.abs(f).max())
