@@ -528,6 +528,22 @@ def _build_candidates(node_x, sec, tris, inflate, cell, self_contact, nbr_start,
     return cand_start[ns]
 
 
+@njit(cache=True, inline="always")
+def _barycentric(e1, e2, d):
+    """(ok, v, u) with a + v e1 + u e2 the projection of the point a + d on the plane of the
+    triangle (a, a + e1, a + e2) (Ericson, Real-Time Collision Detection 3.4); ok is False
+    for a degenerate triangle (zero or round-off-negative Gram determinant)."""
+    d00 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]
+    d01 = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2]
+    d11 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]
+    d20 = d[0] * e1[0] + d[1] * e1[1] + d[2] * e1[2]
+    d21 = d[0] * e2[0] + d[1] * e2[1] + d[2] * e2[2]
+    den = d00 * d11 - d01 * d01
+    if not den > 0.0:
+        return False, 0.0, 0.0
+    return True, (d11 * d20 - d01 * d21) / den, (d00 * d21 - d01 * d20) / den
+
+
 @njit(cache=True)
 def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_start, cand_tri,
                     mu, gap, depth, self_contact, tri_start, tri_index, stick_tri, stick_w,
@@ -564,16 +580,9 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
             pen = gap - g
             if pen <= 0.0 or pen > depth or pen >= best_pen:
                 continue
-            # barycentric coordinates of the projection (Ericson, Real-Time Collision Det. 3.4)
-            d00 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]
-            d01 = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2]
-            d11 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]
-            d20 = d[0] * e1[0] + d[1] * e1[1] + d[2] * e1[2]
-            d21 = d[0] * e2[0] + d[1] * e2[1] + d[2] * e2[2]
-            den = d00 * d11 - d01 * d01
-            v = (d11 * d20 - d01 * d21) / den
-            u = (d00 * d21 - d01 * d20) / den
-            if v < -_BARY_TOL or u < -_BARY_TOL or v + u > 1.0 + _BARY_TOL:
+            # barycentric coordinates of the projection
+            ok, v, u = _barycentric(e1, e2, d)
+            if not ok or v < -_BARY_TOL or u < -_BARY_TOL or v + u > 1.0 + _BARY_TOL:
                 continue
             if self_contact:
                 if not have_nn:
@@ -630,15 +639,8 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                         e1[j] = node_x[tris[best, 1], j] - dt * node_v[tris[best, 1], j] - pa
                         e2[j] = node_x[tris[best, 2], j] - dt * node_v[tris[best, 2], j] - pa
                         d[j] = node_x[s, j] - dt * node_v[s, j] - pa
-                    d00 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]
-                    d01 = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2]
-                    d11 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]
-                    d20 = d[0] * e1[0] + d[1] * e1[1] + d[2] * e1[2]
-                    d21 = d[0] * e2[0] + d[1] * e2[1] + d[2] * e2[2]
-                    den = d00 * d11 - d01 * d01
-                    if den > 0.0:
-                        v = (d11 * d20 - d01 * d21) / den
-                        u = (d00 * d21 - d01 * d20) / den
+                    ok, v, u = _barycentric(e1, e2, d)
+                    if ok:
                         stick_w[i, 0] = 1.0 - u - v
                         stick_w[i, 1] = v
                         stick_w[i, 2] = u
@@ -664,18 +666,13 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                              - node_x[a, j])
                     e2[j] = node_x[tris[best, 1], j] - node_x[a, j]
                     nrm[j] = node_x[tris[best, 2], j] - node_x[a, j]
-                d00 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]
-                d01 = e2[0] * nrm[0] + e2[1] * nrm[1] + e2[2] * nrm[2]
-                d11 = nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]
-                d20 = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2]
-                d21 = e1[0] * nrm[0] + e1[1] * nrm[1] + e1[2] * nrm[2]
-                den = d00 * d11 - d01 * d01
-                v = (d11 * d20 - d01 * d21) / den
-                u = (d00 * d21 - d01 * d20) / den
-                stick_tri[i] = best
-                stick_w[i, 0] = 1.0 - u - v
-                stick_w[i, 1] = v
-                stick_w[i, 2] = u
+                # (edges e2, nrm from vertex a; e1 = new stick point - a)
+                ok, v, u = _barycentric(e2, nrm, e1)
+                if ok:                      # degenerate triangle: keep the old stick point
+                    stick_tri[i] = best
+                    stick_w[i, 0] = 1.0 - u - v
+                    stick_w[i, 1] = v
+                    stick_w[i, 2] = u
                 energy += 0.5 * cap * lam
             else:
                 for j in range(3):
