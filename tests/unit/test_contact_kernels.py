@@ -298,3 +298,18 @@ def test_stiffness_cap_makes_the_contact_stable_at_the_step():
     assert capped.interfaces[1].seg_k == pytest.approx(np.full(4, kmax))
     # each interface alone is stable at 0.1; the node in both sums two capped springs
     assert contact_stable_dt(capped, m) == pytest.approx(0.1 / np.sqrt(2.0))
+
+
+def test_barycentric_helper():
+    """The projection a + v e1 + u e2 of a point on a triangle's plane: exact coordinates of a
+    point placed at known (v, u) plus an offset along the normal; a degenerate triangle
+    (collinear edges, zero Gram determinant) is reported as not usable instead of dividing by
+    zero."""
+    from gripcomfort.solver.contact import _barycentric
+    e1, e2 = np.array([2.0, 0.5, 0.0]), np.array([-0.3, 1.5, 0.4])
+    n = np.cross(e1, e2)
+    d = 0.2 * e1 + 0.7 * e2 + 0.9 * n / np.linalg.norm(n)
+    ok, v, u = _barycentric(e1, e2, d)
+    assert ok and v == pytest.approx(0.2, abs=1e-14) and u == pytest.approx(0.7, abs=1e-14)
+    ok, v, u = _barycentric(e1, 3.0 * e1, d)
+    assert not ok and (v, u) == (0.0, 0.0)
