@@ -62,6 +62,15 @@ def kernel_throughput(cells=(16, 16, 27), repeat=20):
         # CPU time of this thread: what one core does when the machine is shared
         t = _best(lambda: elements.tet_forces(model, state, f), repeat, time.thread_time)
         out[key + "_cpu"] = model.tet_count / t / 1e6
+        if not avg:
+            # the common cases in a grasp away from the contact: strains of ~1e-4, a rigid
+            # rotation (strains of round-off size) and the undeformed start (zero strain: the
+            # eigenvector path of solid_point)
+            for name, xs in (("near_identity", X @ R.T + rng.uniform(-1e-4, 1e-4, X.shape)),
+                             ("rigid_rotation", X @ R.T), ("undeformed", X)):
+                state.node_x[:] = xs
+                t = _best(lambda: elements.tet_forces(model, state, f), repeat, time.thread_time)
+                out[f"ogden_tet_{name}_Mupdates_per_s_cpu"] = model.tet_count / t / 1e6
     b, X = _ogden_block(cells)
     model = b.finalize(threads=2)
     state = State(model)

@@ -604,9 +604,10 @@ def solid_point(mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, pbar, use_pbar)
 # Ogden fast path on a batch of BATCH tets at once (structure of arrays): the material point is a
 # long chain of dependent operations, so one tet at a time leaves the core waiting; the same code
 # written branch-free over BATCH lanes is compiled to AVX-512/AVX2 vector instructions (about
-# 20 ns per tet for strain, eigenvalues, logarithms and exponentials instead of 130). Lanes it
-# cannot take (repeated eigenvalues, inverted or flat tets, stretches out of the polynomial
-# ranges) are flagged and go through solid_point.
+# 20 ns per tet for strain, eigenvalues, logarithms and exponentials instead of 130). A strain
+# without deviator (E = q I, e.g. undeformed) is exact there (S = S_0 I); lanes it cannot take
+# (nearly repeated eigenvalues, inverted or flat tets, stretches out of the polynomial ranges)
+# are flagged and go through solid_point.
 
 BATCH = 8
 # rows of the batch buffer (each BATCH wide)
@@ -615,8 +616,8 @@ _R_PBAR = 9
 _R_P = 10           # 9 rows: P, row-major
 _R_W, _R_C2, _R_S0, _R_J, _R_OK = 19, 20, 21, 22, 23
 _R_D, _R_C, _R_EV, _R_G, _R_T = 24, 27, 30, 33, 35       # 3, 3, 3, 2, 3 rows
-_R_WD, _R_GS, _R_JM1 = 38, 39, 40
-BATCH_ROWS = 41
+_R_WD, _R_GS, _R_JM1, _R_ISO = 38, 39, 40, 41
+BATCH_ROWS = 42
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -631,12 +632,20 @@ def _ogden_batch(mp, buf, use_pbar):
         e00, e01, e02, e11, e12, e22, J, Jm1 = _green_strain(h00, h01, h02, h10, h11, h12, h20,
                                                              h21, h22)
         ev0, ev1, ev2, g10, g21, p2 = _eigvals_core(e00, e01, e02, e11, e12, e22)
+        # E = q I (no deviator: the undeformed state, a pure dilation): S = S_0 I exactly
+        iso = not p2 > 1e-200
+        q = (e00 + e11 + e22) * (1.0 / 3.0)
+        ev0 = q if iso else ev0
+        ev1 = q if iso else ev1
+        ev2 = q if iso else ev2
+        g10 = 0.0 if iso else g10
+        g21 = 0.0 if iso else g21
         scale = max(abs(ev0), abs(ev2))
         C0, C1, C2 = 1.0 + 2.0 * ev0, 1.0 + 2.0 * ev1, 1.0 + 2.0 * ev2
         s0, s1, s2 = math.sqrt(max(C0, 1e-300)), math.sqrt(max(C1, 1e-300)), math.sqrt(max(C2, 1e-300))
         w0, w1 = _log_ratio_args(s0, s1, s2, g10, g21)
-        ok = ((J > 0.0) & (C0 > S_CLAMP * S_CLAMP) & (min(g10, g21) > FAST_GAP * scale)
-              & (p2 > 1e-200) & (w0 >= -1.0 / 3.0))
+        ok = ((J > 0.0) & (C0 > S_CLAMP * S_CLAMP) & (w0 >= -1.0 / 3.0)
+              & (iso | (min(g10, g21) > FAST_GAP * scale)))
         l02 = 2.0 * _atanh_small(w0)
         l12 = 2.0 * _atanh_small(w1)
         d2 = -(l02 + l12) * (1.0 / 3.0)
@@ -660,6 +669,7 @@ def _ogden_batch(mp, buf, use_pbar):
         buf[_R_J * BATCH + j] = J
         buf[_R_JM1 * BATCH + j] = Jm1
         buf[_R_OK * BATCH + j] = 1.0 if ok else 0.0
+        buf[_R_ISO * BATCH + j] = 1.0 if iso else 0.0
     for k in range(int(mp[P_NTERMS])):
         mu = mp[P_MU + k]
         a = mp[P_ALPHA + k]
@@ -714,6 +724,9 @@ def _ogden_batch(mp, buf, use_pbar):
             e00, e01, e02, e11, e12, e22, buf[_R_EV * BATCH + j], buf[(_R_EV + 1) * BATCH + j],
             buf[(_R_EV + 2) * BATCH + j], buf[_R_G * BATCH + j], buf[(_R_G + 1) * BATCH + j],
             S0, S1, S2)
+        if buf[_R_ISO * BATCH + j] != 0.0:
+            S00 = S11 = S22 = S0
+            S01 = S02 = S12 = 0.0
         p00, p01, p02, p10, p11, p12, p20, p21, p22 = _f_times_s(
             h00, h01, h02, h10, h11, h12, h20, h21, h22, S00, S11, S22, S01, S02, S12)
         buf[_R_P * BATCH + j] = p00
