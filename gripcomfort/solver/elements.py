@@ -6,7 +6,10 @@ eigen-decomposition in closed form (so that small strains keep their relative pr
 signed singular values of F = I + H (Irving, Teran & Fedkiw 2004, "Invertible finite elements
 for robust simulation of large deformation": the smallest one is negated when det F < 0, so
 F = U diag(s) V^T with U, V proper rotations) and the first Piola-Kirchhoff stress
-P = U diag(dW/ds) V^T. Everything is isotropic, hence rotation-invariant.
+P = U diag(dW/ds) V^T. Everything is isotropic, hence rotation-invariant. When the eigenvalues
+are distinct and the element is not inverted (nearly always), no eigenvectors are formed:
+P = F S with S = sum_k S_k N_k built from the spectral projections of E (Sylvester's formula),
+and Ogden tets are evaluated eight at a time in vectorised code (`_ogden_batch`).
 
 Shells (3-node) are corotational constant-strain membranes in plane stress: they carry in-plane
 tension and compression only; no bending, no transverse shear, no thickness change. That is what
@@ -393,11 +396,11 @@ def _f_times_s(h00, h01, h02, h10, h11, h12, h20, h21, h22, S00, S11, S22, S01, 
 def _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar, use_pbar):
     """Principal second Piola-Kirchhoff stresses S_k, energy density and P-wave modulus / rho of
     an Ogden point with Green-strain eigenvalues ev0 < ev1 < ev2 (gaps g10, g21), J > 0 and no
-    stretch below S_CLAMP: one libm call per logarithm and per exponential.
+    stretch below S_CLAMP (the scalar twin of _ogden_batch).
 
-    C_k = 1 + 2 ev_k; deviatoric log stretches d_k = ln(C_k / J^(2/3)) / 2 from two log1p of
-    eigenvalue ratios (d2 = -(d0 + d1)); Kirchhoff tau_k = sum_p mu_p (x_k - mean x) with
-    x_k = lb_k^a_p - 1 = expm1(a_p d_k) (two of them by expm1, the third from sum d = 0);
+    C_k = 1 + 2 ev_k; deviatoric log stretches d_k = ln(s_k / J^(1/3)) from the two ratios
+    ln(s_k / s2) = 2 atanh(w_k) (d2 = -(d0 + d1)); Kirchhoff tau_k = sum_p mu_p (x_k - mean x)
+    with x_k = lb_k^a_p - 1 = expm1(a_p d_k) (two of them by expm1, the third from sum d = 0);
     S_k = (tau_k + J U'(J)) / C_k. The same values as _principal's dW/ds_k / s_k.
     """
     C0, C1, C2 = 1.0 + 2.0 * ev0, 1.0 + 2.0 * ev1, 1.0 + 2.0 * ev2
