@@ -149,9 +149,8 @@ def sym_eig3(a00, a01, a02, a11, a12, a22):
 
 
 # ------------------------------------------------------------------------------------------------
-# inlined expm1 / log1p for the Ogden fast path: a libm call per value (six per point) made the
-# point latency-bound and spilled every live register; these are straight-line code within 2 ulp
-# of libm over the ranges they are used on
+# expm1 and atanh as straight-line code (within 4 ulp of libm over the ranges they are used on),
+# for the vectorised Ogden batch: a libm call in a loop stops vectorisation
 
 _LN2_HI = 6.93147180369123816490e-01      # fdlibm's split of ln 2 (k * _LN2_HI is exact)
 _LN2_LO = 1.90821492927058770002e-10
@@ -182,14 +181,6 @@ def _expm1_core(x):
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
-def _expm1(x):
-    """exp(x) - 1 within 2 ulp of libm: _expm1_core for |x| < 20, libm beyond."""
-    if not abs(x) < 20.0:
-        return math.expm1(x)
-    return _expm1_core(x)
-
-
-@njit(cache=True, inline="always", fastmath={"contract"})
 def _atanh_small(w):
     """atanh(w) for |w| <= 1/3: w sum_{n=0}^{16} w^(2n) / (2n + 1) (truncation < 2e-17
     relative), Estrin's scheme."""
@@ -210,7 +201,7 @@ def _atanh_small(w):
     return w * (lo + u8 * (hi + u8 * (1 / 33)))
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True)
 def _volumetric(mp, J, Jm1):
     """U(J), U'(J), U''(J) of LAW42 (Iform 1: K/2 (J-1)^2; Iform 2: K (J - 1 - ln J))."""
     K = mp[P_K]
@@ -393,52 +384,6 @@ def _f_times_s(h00, h01, h02, h10, h11, h12, h20, h21, h22, S00, S11, S22, S01, 
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
-def _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar, use_pbar):
-    """Principal second Piola-Kirchhoff stresses S_k, energy density and P-wave modulus / rho of
-    an Ogden point with Green-strain eigenvalues ev0 < ev1 < ev2 (gaps g10, g21), J > 0 and no
-    stretch below S_CLAMP (the scalar twin of _ogden_batch).
-
-    C_k = 1 + 2 ev_k; deviatoric log stretches d_k = ln(s_k / J^(1/3)) from the two ratios
-    ln(s_k / s2) = 2 atanh(w_k) (d2 = -(d0 + d1)); Kirchhoff tau_k = sum_p mu_p (x_k - mean x)
-    with x_k = lb_k^a_p - 1 = expm1(a_p d_k) (two of them by expm1, the third from sum d = 0);
-    S_k = (tau_k + J U'(J)) / C_k. The same values as _principal's dW/ds_k / s_k.
-    """
-    C0, C1, C2 = 1.0 + 2.0 * ev0, 1.0 + 2.0 * ev1, 1.0 + 2.0 * ev2
-    s0, s1, s2 = math.sqrt(C0), math.sqrt(C1), math.sqrt(C2)
-    w0, w1 = _log_ratio_args(s0, s1, s2, g10, g21)      # l_k2 = ln(s_k / s2) = 2 atanh(w_k)
-    l02 = 2.0 * _atanh_small(w0) if w0 >= -1.0 / 3.0 else math.log(s0 / s2)
-    l12 = 2.0 * _atanh_small(w1) if w1 >= -1.0 / 3.0 else math.log(s1 / s2)
-    d2 = -(l02 + l12) * (1.0 / 3.0)
-    d0, d1 = l02 + d2, l12 + d2
-    t0 = t1 = t2 = 0.0
-    w = 0.0
-    g = 0.0
-    n = int(mp[P_NTERMS])
-    for k in range(n):
-        mu = mp[P_MU + k]
-        a = mp[P_ALPHA + k]
-        pos = a > 0.0
-        x0, x1, x2, sx = _ogden_term(_expm1(a * d1 if pos else a * d0),
-                                     _expm1(a * d2 if pos else a * d1), pos)
-        mean = sx * (1.0 / 3.0)
-        t0 += mu * (x0 - mean)
-        t1 += mu * (x1 - mean)
-        t2 += mu * (x2 - mean)
-        w += (mu / a) * sx
-        g += (0.5 * abs(mu * a)) * (1.0 + max(x0, x1, x2))
-    if use_pbar:
-        pv = pbar
-        ktan = mp[P_K]
-    else:
-        uu, pv, ktan = _volumetric(mp, J, Jm1)
-        w += uu
-    pj = pv * J
-    ic = 1.0 / (C0 * C1 * C2)
-    return ((t0 + pj) * (C1 * C2 * ic), (t1 + pj) * (C0 * C2 * ic), (t2 + pj) * (C0 * C1 * ic),
-            w, (ktan + 4.0 * g / 3.0) / mp[P_RHO])
-
-
-@njit(cache=True, inline="always", fastmath={"contract"})
 def _spectral(e00, e01, e02, e11, e12, e22, ev0, ev1, ev2, g10, g21, S0, S1, S2):
     """S = sum_k S_k N_k of the symmetric E with distinct eigenvalues ev_k (gaps g10 = ev1 - ev0,
     g21 = ev2 - ev1) by Sylvester's formula: the spectral projections are
@@ -514,16 +459,13 @@ def solid_point(mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, pbar, use_pbar)
         # distinct eigenvalues, not inverted: P = F S with S = sum_k S_k N_k from the
         # principal values S_k = (dW/ds_k) / s_k and the spectral projections N_k of E
         # (no eigenvectors needed)
-        s0 = math.sqrt(1.0 + 2.0 * ev0)
-        if mp[0] == KIND_OGDEN:
-            S0, S1, S2, w, c2 = _ogden_principal_pk2(mp, ev0, ev1, ev2, g10, g21, J, Jm1, pbar,
-                                                     use_pbar)
-        else:
-            s1, s2 = math.sqrt(1.0 + 2.0 * ev1), math.sqrt(1.0 + 2.0 * ev2)
+        s0, s1, s2 = math.sqrt(1.0 + 2.0 * ev0), math.sqrt(1.0 + 2.0 * ev1), math.sqrt(1.0 + 2.0 * ev2)
+        g0 = g1 = g2 = 0.0                # s - 1, only the linear law needs it
+        if mp[0] != KIND_OGDEN:
             g0, g1, g2 = 2.0 * ev0 / (1.0 + s0), 2.0 * ev1 / (1.0 + s1), 2.0 * ev2 / (1.0 + s2)
-            q0, q1, q2, w, c2 = _principal(mp, s0, s1, s2, g0, g1, g2, ev0, ev1, ev2, J, Jm1,
-                                           pbar, use_pbar)
-            S0, S1, S2 = q0 / s0, q1 / s1, q2 / s2
+        q0, q1, q2, w, c2 = _principal(mp, s0, s1, s2, g0, g1, g2, ev0, ev1, ev2, J, Jm1, pbar,
+                                       use_pbar)
+        S0, S1, S2 = q0 / s0, q1 / s1, q2 / s2
         S00, S11, S22, S01, S02, S12 = _spectral(e00, e01, e02, e11, e12, e22, ev0, ev1, ev2,
                                                  g10, g21, S0, S1, S2)
         p00, p01, p02, p10, p11, p12, p20, p21, p22 = _f_times_s(

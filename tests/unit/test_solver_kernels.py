@@ -156,16 +156,15 @@ def test_closed_form_eigenvalues_and_gaps():
 
 
 def test_inlined_expm1_and_atanh_match_libm():
-    """The branch-free expm1 (|x| < 20) and atanh (|w| <= 1/3) used by the Ogden fast path are
+    """The branch-free expm1 (|x| < 20) and atanh (|w| <= 1/3) of the vectorised Ogden batch are
     within 4 ulp of numpy's libm, including tiny arguments (relative precision near 0)."""
     from numba import njit
-    from gripcomfort.solver.elements import _atanh_small, _expm1, _expm1_core
+    from gripcomfort.solver.elements import _atanh_small, _expm1_core
 
     @njit
-    def evaluate(x, w, a, b, c):
+    def evaluate(x, w, a, b):
         for i in range(x.size):
             a[i] = _expm1_core(x[i])
-            c[i] = _expm1(x[i] * 3.0)
         for i in range(w.size):
             b[i] = _atanh_small(w[i])
 
@@ -173,11 +172,10 @@ def test_inlined_expm1_and_atanh_match_libm():
     x = np.concatenate([rng.uniform(-19.9, 19.9, 20000), rng.uniform(-1e-6, 1e-6, 2000),
                         [0.0, 1e-300, 0.3465735902799, -0.3465735902799]])
     w = np.concatenate([rng.uniform(-1 / 3, 1 / 3, 20000), rng.uniform(-1e-8, 1e-8, 2000)])
-    a, b, c = np.empty_like(x), np.empty_like(w), np.empty_like(x)
-    evaluate(x, w, a, b, c)
+    a, b = np.empty_like(x), np.empty_like(w)
+    evaluate(x, w, a, b)
     ulp = lambda got, ref: np.abs(got - ref) / np.spacing(np.maximum(np.abs(ref), 1e-300))
     assert ulp(a, np.expm1(x)).max() <= 4
-    assert ulp(c, np.expm1(3.0 * x)).max() <= 4                 # libm beyond |x| = 20
     assert ulp(b, np.arctanh(w)).max() <= 4
 
 
