@@ -882,6 +882,8 @@ def brick_forces_kernel(brick_nodes, brick_grad, brick_weight, brick_h0, brick_m
     energy = 0.0
     rate = 0.0
     inverted = 0
+    # a run-time False (a literal False would compile solid_point a second time, ~5 s cold start)
+    no_pbar = brick_nodes.shape[0] < 0
     for e in range(brick_nodes.shape[0]):
         mp = mat_params[brick_mat[e]]
         smin_e = 1.0
@@ -903,7 +905,7 @@ def brick_forces_kernel(brick_nodes, brick_grad, brick_weight, brick_h0, brick_m
                 h21 += u2 * ga1
                 h22 += u2 * ga2
             p00, p01, p02, p10, p11, p12, p20, p21, p22, w, c2, smin, J = solid_point(
-                mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, 0.0, False)
+                mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, 0.0, no_pbar)
             wg = brick_weight[e, g]
             energy += wg * w
             if J <= 0.0:
