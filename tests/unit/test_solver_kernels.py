@@ -245,3 +245,48 @@ def test_batched_tet_kernel_equals_material_point(pressure_average):
         w_sum += m.tet_volume[e] * r[9]
     assert energy == pytest.approx(w_sum, rel=1e-12)
     assert np.allclose(f.sum(axis=0), 0.0, atol=1e-12 * np.abs(f).max())
+
+
+@pytest.mark.parametrize("iform", [1, 2])
+def test_batched_ogden_tets_match_svd(iform):
+    """300 separate tets, each under its own homogeneous F (principal stretches 0.3..2.5, random
+    rotations): the P of every tet from tet_first_pk (batched fast path, or solid_point for the
+    lanes it refuses) equals U diag(dW/ds) V^T of an independent SVD to 1e-9 relative. One tet
+    in ten has two equal stretches; those go through the eigenvector path, whose eigenvectors
+    of a (round-off) split pair are good to ~1e-8 only (before this branch: to ~2e-7), so they
+    are held to 1e-7."""
+    from gripcomfort.solver import elements
+    from gripcomfort.solver.model import ModelBuilder, State
+    material = mats.ogden(1e-6, [15.7e-6, 9.32e-6], [-1.21, 9.34], nu=0.48, iform=iform)
+    rng = np.random.default_rng(11)
+    tet = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0.2, 0.3, 1.0]])
+    n = 300
+    X = np.concatenate([tet + 2.0 * k for k in range(n)])
+    Fs = []
+    for k in range(n):
+        s = np.exp(rng.uniform(np.log(0.3), np.log(2.5), 3))
+        if k % 10 == 0:
+            s[2] = s[1]
+        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        R, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        Q *= np.sign(np.linalg.det(Q))
+        R *= np.sign(np.linalg.det(R))
+        Fs.append(R @ np.diag(s) @ Q.T)
+    b = ModelBuilder()
+    b.add_nodes(X)
+    b.add_tets(np.arange(4 * n).reshape(n, 4), b.add_material(material))
+    model = b.finalize()
+    state = State(model)
+    for k, F in enumerate(Fs):
+        state.node_x[4 * k:4 * k + 4] = X[4 * k:4 * k + 4] @ F.T
+    P = elements.tet_first_pk(model, state)
+    K = material.bulk_modulus
+    for k, F in enumerate(Fs):
+        ref = expected_pk1(material, F)            # volumetric part U'(J) = K (J - 1)
+        if iform == 2:
+            # U'(J) = K (1 - 1/J), continued linearly below J_CLAMP; P_vol = U'(J) J F^-T
+            J, jc = np.linalg.det(F), elements.J_CLAMP
+            du = K * (1 - 1 / J) if J >= jc else K * (1 - 1 / jc) + K / jc ** 2 * (J - jc)
+            ref = ref + (du - K * (J - 1)) * J * np.linalg.inv(F).T
+        tol = 1e-7 if k % 10 == 0 else 1e-9
+        assert np.abs(P[k] - ref).max() <= tol * np.abs(ref).max(), k
