@@ -145,7 +145,18 @@ def sym_eig3(a00, a01, a02, a11, a12, a22):
         x0, y0, z0 = _evec0(a00, a01, a02, a11, a12, a22, e0)
         x1, y1, z1 = _evec1(a00, a01, a02, a11, a12, a22, x0, y0, z0, e1)
         x2, y2, z2 = y0 * z1 - z0 * y1, z0 * x1 - x0 * z1, x0 * y1 - y0 * x1
+    # Rayleigh quotients v^T A v: roots of the cubic split a (nearly) double eigenvalue by
+    # ~sqrt(eps) |A|, the quotients are good to round-off (errors quadratic in those of v)
+    e0 = _rayleigh(a00, a01, a02, a11, a12, a22, x0, y0, z0)
+    e1 = _rayleigh(a00, a01, a02, a11, a12, a22, x1, y1, z1)
+    e2 = _rayleigh(a00, a01, a02, a11, a12, a22, x2, y2, z2)
     return e0 * amax, e1 * amax, e2 * amax, x0, y0, z0, x1, y1, z1, x2, y2, z2
+
+
+@njit(cache=True)
+def _rayleigh(a00, a01, a02, a11, a12, a22, x, y, z):
+    return (x * (a00 * x + a01 * y + a02 * z) + y * (a01 * x + a11 * y + a12 * z)
+            + z * (a02 * x + a12 * y + a22 * z))
 
 
 # ------------------------------------------------------------------------------------------------

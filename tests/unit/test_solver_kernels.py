@@ -252,9 +252,8 @@ def test_batched_ogden_tets_match_svd(iform):
     """300 separate tets, each under its own homogeneous F (principal stretches 0.3..2.5, random
     rotations): the P of every tet from tet_first_pk (batched fast path, or solid_point for the
     lanes it refuses) equals U diag(dW/ds) V^T of an independent SVD to 1e-9 relative. One tet
-    in ten has two equal stretches; those go through the eigenvector path, whose eigenvectors
-    of a (round-off) split pair are good to ~1e-8 only (before this branch: to ~2e-7), so they
-    are held to 1e-7."""
+    in ten has two equal stretches (the eigenvector path: before its Rayleigh-quotient
+    eigenvalues it was off by up to 2e-7 there)."""
     from gripcomfort.solver import elements
     from gripcomfort.solver.model import ModelBuilder, State
     material = mats.ogden(1e-6, [15.7e-6, 9.32e-6], [-1.21, 9.34], nu=0.48, iform=iform)
@@ -288,5 +287,4 @@ def test_batched_ogden_tets_match_svd(iform):
             J, jc = np.linalg.det(F), elements.J_CLAMP
             du = K * (1 - 1 / J) if J >= jc else K * (1 - 1 / jc) + K / jc ** 2 * (J - jc)
             ref = ref + (du - K * (J - 1)) * J * np.linalg.inv(F).T
-        tol = 1e-7 if k % 10 == 0 else 1e-9
-        assert np.abs(P[k] - ref).max() <= tol * np.abs(ref).max(), k
+        assert np.abs(P[k] - ref).max() <= 1e-9 * np.abs(ref).max(), k
