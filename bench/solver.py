@@ -41,7 +41,9 @@ def _best(fn, repeat, clock=time.perf_counter):
 
 
 def kernel_throughput(cells=(16, 16, 27), repeat=20):
-    """Million Ogden tet internal-force evaluations per second (one core, serial kernel)."""
+    """Million Ogden tet internal-force evaluations per second (one core, serial kernel) on a
+    rotated block with random strains of ~5 % (the main figure), with averaged pressure, near
+    identity, under a rigid rotation and undeformed; and with the 2-chunk parallel kernel."""
     from gripcomfort.solver import elements
     from gripcomfort.solver.model import State
 
