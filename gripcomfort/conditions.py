@@ -27,7 +27,28 @@ PARAMETERS = {
     "skin_thickness_mm": 1.0,
     "torque_scale": 1.0,
     "mesh_size_mm": 5.0,
+    # Per-digit factors on every joint torque of that digit (the thumb's includes its CM), and an
+    # extra factor on the two thumb CM torques (gripcomfort.torques.condition_torques).
+    "torque_scale_thumb": 1.0,
+    "torque_scale_index": 1.0,
+    "torque_scale_middle": 1.0,
+    "torque_scale_ring": 1.0,
+    "torque_scale_little": 1.0,
+    "thumb_cm_torque_scale": 1.0,
+    # Where along each phalanx the contact force acts in the torque estimate (0 proximal joint,
+    # 1 distal joint; the paper: the middle).
+    "moment_arm_fraction": 0.5,
+    # None: the matrix's per-diameter torque_scale. A number m >= 0 replaces it by
+    # 1 + m * max(0, 60 mm - D) (the torque sets were estimated on the 60 mm cylinder; the bundled
+    # matrix's 2.0/1.5/1.0 at 40/50/60 mm is m = 0.05).
+    "torque_magnification_per_mm": None,
+    # Radius of the pressure sensor's cell: nodal pressure is averaged over a disc of this radius
+    # on the skin before the region means (gripcomfort.post.regions); 0 = off.
+    "sensor_averaging_mm": 0.0,
 }
+MAGNIFICATION_FROM_MM = 60.0   # torque_sets.toml estimate_diameter_mm
+FRACTIONS = ("moment_arm_fraction",)                         # 0 < value < 1
+ZERO_ALLOWED = ("friction_object", "friction_skin", "sensor_averaging_mm")
 FAT_MODELS = ("two_term_kpa", "printed")
 MAX_TOML_BYTES = 2**20  # matrix and model files are a few kB
 MAX_CASES = 100_000  # cases one matrix may cross (the paper's has 60)
@@ -67,8 +88,15 @@ class Condition:
 
     @property
     def torque_scale(self):
-        """Total joint-torque factor: per-diameter magnification × the torque_scale parameter."""
-        return self.diameter_torque_scale * float(self.parameters.get("torque_scale", 1.0))
+        """Total joint-torque factor: per-diameter magnification × the torque_scale parameter.
+
+        The magnification is the matrix's per-diameter torque_scale, or, when the parameter
+        torque_magnification_per_mm = m is set, 1 + m · max(0, 60 mm − D).
+        """
+        m = self.parameters.get("torque_magnification_per_mm")
+        mag = (self.diameter_torque_scale if m is None
+               else 1.0 + float(m) * max(0.0, MAGNIFICATION_FROM_MM - self.diameter_mm))
+        return mag * float(self.parameters.get("torque_scale", 1.0))
 
     @property
     def mesh_size_mm(self):
@@ -260,11 +288,18 @@ def _number(value):
 def _check_parameters(params, fail):
     for key, default in PARAMETERS.items():
         value = params[key]
-        if isinstance(default, float):
+        if default is None and value is None:
+            continue
+        if isinstance(default, float) or default is None:
             if not _number(value):
                 fail(f"{key}: expected a finite number, got {value!r}", key)
-            if value < 0 or (value == 0 and key not in ("friction_object", "friction_skin")):
-                fail(f"{key}: expected a positive number, got {value!r}", key)
+            if key in FRACTIONS and not 0 < value < 1:
+                fail(f"{key}: expected a fraction between 0 and 1 (exclusive), got {value!r}",
+                     key)
+            zero_ok = key in ZERO_ALLOWED or default is None
+            if value < 0 or (value == 0 and not zero_ok):
+                fail(f"{key}: expected a {'non-negative' if zero_ok else 'positive'} number, "
+                     f"got {value!r}", key)
     if not isinstance(params["fat_model"], str) or params["fat_model"] not in FAT_MODELS:
         fail(f"fat_model: unknown {params['fat_model']!r}; expected one of "
              f"{', '.join(FAT_MODELS)}", "fat_model")

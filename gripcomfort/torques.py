@@ -294,7 +294,7 @@ class HandChain:
         tissue = {d: 0.5 * float(skel.segments[f"{d}_prox"].depth[0]) for d in digits}
         return cls.from_joint_centres(centres, tips, tissue)
 
-    def posture(self, diameter_mm):
+    def posture(self, diameter_mm, arm_fraction=0.5):
         """Planar wrap of every digit around a cylinder of diameter D (axis along y).
 
         Finger f lies in the plane y = y_f. The cylinder touches the palm skin under the MCP;
@@ -303,7 +303,10 @@ class HandChain:
         consecutive joints are 2·asin(L_k / 2R) apart and the fingertip ends on the circle. The
         force of a phalanx acts at the skin point radially under the chord midpoint, along the
         radius (the perpendicular bisector of the chord, so its arm about the proximal joint of
-        that phalanx is L_k/2). Finger flexion turns +x toward +z: axis −y. The thumb wraps the
+        that phalanx is L_k/2). `arm_fraction` f moves that point to the fraction f of the chord
+        from its proximal end (the paper: f = 1/2; the moment_arm_fraction parameter): the force
+        still acts along the radius through it, with the arm f·R·sin Δθ / |(1−f)·e₀ + f·e₁|
+        about the proximal joint (e₀, e₁ the unit radii to the chord's ends). Finger flexion turns +x toward +z: axis −y. The thumb wraps the
         cylinder the other way round, from the proximal side of the palm (axis +y).
 
         Palm regions (our assignment to bones): 15–18 under the MCP heads and 21 (central palm,
@@ -318,7 +321,7 @@ class HandChain:
             d = self.digits[f]
             # Cylinder touching the palm skin under this finger's MCP.
             centre = (d.cm[0] + d.lengths[0], self.palm_skin_z + r_obj)
-            pts, mids = _wrap(d, r_obj, centre, sense=+1.0, start=0.0)
+            pts, mids = _wrap(d, r_obj, centre, sense=+1.0, start=0.0, fraction=arm_fraction)
             chains[f] = pts
             axis = np.array([0.0, -1.0, 0.0])
             regs = DIGIT_REGIONS[f][::-1]          # proximal, middle, distal phalanx
@@ -343,7 +346,8 @@ class HandChain:
         # cylinder toward the fingers.
         d, m = self.digits["thumb"], self.digits["middle"]
         centre = (m.cm[0] + m.lengths[0], self.palm_skin_z + r_obj)
-        pts, mids = _wrap(d, r_obj, centre, sense=-1.0, start=0.5 * math.pi)
+        pts, mids = _wrap(d, r_obj, centre, sense=-1.0, start=0.5 * math.pi,
+                          fraction=arm_fraction)
         chains["thumb"] = pts
         cp[2], cn[2] = mids[0]
         cp[1], cn[1] = mids[1]
@@ -357,13 +361,16 @@ class HandChain:
         return HandPosture(tuple(joints), cp, cn, float(diameter_mm), chains)
 
 
-def _wrap(digit, r_obj, centre_xz, sense, start):
+def _wrap(digit, r_obj, centre_xz, sense, start, fraction=0.5):
     """Joint points CM, MCP, ..., tip and (point, normal) per phalanx of one digit's wrap.
 
     In the digit's plane (x, z at y = y_digit) the joint centres lie on the circle of centre
     C = `centre_xz` (the cylinder axis) and radius R = r_obj + h: P(θ) = C + R (s·sin θ, −cos θ)
     with s = `sense`. The MCP is at θ = `start`; the metacarpal is tangent to the circle there.
+    A phalanx's force acts radially through the point at `fraction` along its chord.
     """
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"arm fraction {fraction!r}: expected 0 < fraction < 1")
     R = r_obj + digit.tissue_mm
     lengths = digit.lengths
     if max(lengths[1:]) >= 2.0 * R:
@@ -381,7 +388,11 @@ def _wrap(digit, r_obj, centre_xz, sense, start):
     theta = start
     for L in lengths[1:]:
         dth = 2.0 * math.asin(L / (2.0 * R))     # chord of length L
-        u = radial(theta + 0.5 * dth)            # through the chord midpoint
+        if fraction == 0.5:
+            u = radial(theta + 0.5 * dth)        # through the chord midpoint
+        else:                                    # through the point at `fraction` of the chord
+            u = (1.0 - fraction) * radial(theta) + fraction * radial(theta + dth)
+            u = u / np.linalg.norm(u)
         mids.append((centre + r_obj * u, -u))    # skin point on the cylinder, normal inward
         theta += dth
         pts.append(centre + R * radial(theta))
@@ -594,20 +605,30 @@ def condition_torques(condition, dims=None, sets=None, chain=None):
     and the thumb CM's two axes `thumb_cm_y`, `thumb_cm_z` (set by `thumb_cm_torques`, not
     estimated). `chain`: e.g. `HandChain.from_skeleton(build_hand(dims))`; default: the chain
     from SEGMENT_FRACTIONS of `dims`.
+
+    Model parameters of the condition used here (gripcomfort.conditions.PARAMETERS):
+    `moment_arm_fraction` (where along each phalanx the estimate's contact force acts),
+    `torque_scale_<digit>` (every joint torque of that digit, the thumb's CM included, the
+    finger CMs being the fingers'), `thumb_cm_torque_scale` (the two thumb CM torques, on top).
     """
     sets = load_torque_sets() if sets is None else sets
     dims = TABLE1[condition.hand] if dims is None else dims
     chain = HandChain.from_dims(dims) if chain is None else chain
+    params = condition.parameters
     tset = sets[condition.subject]
     table = tset.region_table(dims)
-    tau = joint_torques(table, chain.posture(sets.estimate_diameter_mm))
+    posture = chain.posture(sets.estimate_diameter_mm,
+                            float(params.get("moment_arm_fraction", 0.5)))
+    tau = joint_torques(table, posture)
     tau.pop("thumb_cm")
     f_thumb = float(sum(f for r, f in zip(table.region, table.force_kn) if r in (1, 2)))
     ty, tz = thumb_cm_torques(condition.thumb, chain, f_thumb, sets.thumb_angle_deg,
                               sets.thumb_gain)
-    tau["thumb_cm_y"], tau["thumb_cm_z"] = ty, tz
+    cm = float(params.get("thumb_cm_torque_scale", 1.0))
+    tau["thumb_cm_y"], tau["thumb_cm_z"] = cm * ty, cm * tz
     k = condition.torque_scale
-    return {name: k * t for name, t in tau.items()}
+    digit = {d: float(params.get(f"torque_scale_{d}", 1.0)) for d in ("thumb",) + FINGERS}
+    return {name: k * digit[name.split("_", 1)[0]] * t for name, t in tau.items()}
 
 
 __all__ = ["RegionTable", "read_region_table", "JointFrame", "HandPosture", "joint_torques",

@@ -175,7 +175,7 @@ def _ols(y, X):
 
 
 def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",), alpha=0.05,
-                   max_evals=14):
+                   max_evals=14, search="brent", grid_points=9):
     """Name the model parameter whose effect matches the residuals, and recalibrate it.
 
     Parameters
@@ -184,6 +184,12 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
     simulate : callable(dict of overrides) -> simulated DataFrame (key columns + targets).
     candidates : iterable of candidate names (keys of CANDIDATES) or Candidate objects.
     covariates : numeric columns tried as parameter × covariate.
+    search : "brent" (bounded scalar minimisation, up to `max_evals` simulations; for cheap
+        simulators) or "secant" (Gauss–Newton steps with the Jacobian from the last two
+        simulations, starting from the sensitivity run: 2–4 simulations when the response is
+        near-linear; for the finite-element pipeline, where one simulation costs minutes).
+    grid_points : evenly spaced parameter values simulated for the held-out gain, on top of
+        every value the search simulated (0: the search's values only).
     """
     cands = [c if isinstance(c, Candidate) else CANDIDATES[c] for c in candidates]
     evals = 1
@@ -192,9 +198,14 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
     scale = {t: float(np.nanstd(base.residual(t))) or 1.0 for t in targets}
     want = pd.MultiIndex.from_frame(base.frame[keys])
 
+    seen = {}
+
     def run(overrides):
         """Simulated targets (scaled, stacked over targets) on the measured trials' rows."""
         nonlocal evals
+        key = tuple(sorted(overrides.items()))
+        if key in seen:
+            return seen[key]
         evals += 1
         sim = simulate(overrides)
         got = pd.MultiIndex.from_frame(pd.DataFrame(
@@ -202,7 +213,8 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
         idx = got.get_indexer(want)
         if (idx < 0).any():
             raise ValueError(f"simulate({overrides}) lost cases that the measured data need")
-        return np.concatenate([sim[t].to_numpy(float)[idx] / scale[t] for t in targets])
+        seen[key] = np.concatenate([sim[t].to_numpy(float)[idx] / scale[t] for t in targets])
+        return seen[key]
 
     sim0 = _stack(base, targets, scale, "sim")
     r = _stack(base, targets, scale)
@@ -257,13 +269,20 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
     if chosen[1] is None:
         def loss(theta):
             return float(np.nansum((meas - run({cand.name: float(theta)})) ** 2))
-        opt = optimize.minimize_scalar(loss, bounds=(cand.low, cand.high), method="bounded",
-                                       options={"xatol": 1e-3 * (cand.high - cand.low),
-                                                "maxiter": max_evals})
-        recal = float(opt.x)
+        xatol = 1e-3 * (cand.high - cand.low)
+        if search == "secant":
+            recal = _secant(cand, lambda v: run({cand.name: float(v)}), meas, sim0,
+                            sens[cand.name], max_evals, xatol)
+        else:
+            opt = optimize.minimize_scalar(loss, bounds=(cand.low, cand.high), method="bounded",
+                                           options={"xatol": xatol, "maxiter": max_evals})
+            recal = float(opt.x)
         after = rmse(run({cand.name: recal}))
-        values = np.unique(np.append(np.linspace(cand.low, cand.high, 9), [recal, cand.default]))
-        sims = np.stack([run({cand.name: float(v)}) for v in values])
+        tried = [dict(k)[cand.name] for k in seen if len(k) == 1 and k[0][0] == cand.name]
+        extra = np.linspace(cand.low, cand.high, grid_points) if grid_points else []
+        values = np.unique(np.concatenate([extra, tried, [recal, cand.default]]).astype(float))
+        sims = np.stack([sim0 if v == cand.default else run({cand.name: float(v)})
+                         for v in values])
         grid = (values, sims, r, scale, targets, base)
     else:
         # the parameter as a function of the covariate, re-simulated at each of its values
@@ -283,6 +302,33 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
             lin["by_covariate_value"] = by
     return PhysicalCause(cand.name, chosen[1], float(share), lin, ranking, recal, cand.default,
                          before, after, evals, grid)
+
+
+def _secant(cand, run, meas, sim0, slope0, max_evals, xatol):
+    """Least-squares fit of one parameter by Gauss–Newton steps with a secant Jacobian.
+
+    Starts from the default (sim0) and its sensitivity `slope0` (d sim / d θ, from the
+    sensitivity run); each step θ' = θ + J·(meas − sim(θ)) / J·J is clipped to the candidate's
+    bounds and simulated, and J is re-estimated from the last two simulations. Returns the
+    simulated value of least squared error.
+    """
+    ok = np.isfinite(meas) & np.isfinite(sim0)
+    pts = [(cand.default, sim0)]
+    theta, s, J = cand.default, sim0, slope0
+    for _ in range(max(1, max_evals)):
+        jj = float(np.dot(J[ok], J[ok]))
+        if not jj > 0:
+            break
+        new = float(np.clip(theta + np.dot(J[ok], (meas - s)[ok]) / jj, cand.low, cand.high))
+        if abs(new - theta) < xatol:
+            break
+        s_new = run(new)
+        ok = ok & np.isfinite(s_new)
+        J = (s_new - s) / (new - theta)
+        theta, s = new, s_new
+        pts.append((theta, s))
+    sse = [float(np.sum((meas - v)[ok] ** 2)) for _, v in pts]
+    return float(pts[int(np.argmin(sse))][0])
 
 
 def physical_gain(cause, weights=None):

@@ -10,11 +10,19 @@ contributes to both regions. Per region:
 - ``mean_kpa``: force / contact area, the mean over the loaded area (what a pressure-sensor
   sheet's loaded cells average to);
 - ``peak_kpa``: the largest nodal pressure among the region's nodes.
+
+A pressure-sensor sheet does not see nodal pressures: each cell reports the mean over its
+area. With ``averaging_mm`` = ρ > 0 every nodal pressure is first replaced by the area-weighted
+mean of the nodal pressures over the disc of radius ρ around the node on the skin (the skin
+nodes within a straight distance ρ whose surface faces the same way, normals within 90°, so
+that the far side of a finger or a neighbouring finger does not count), and the region
+statistics are taken of these sensor pressures (force = sensor pressure × tributary area).
+A uniform pressure is left as it is; 0 = off.
 """
 
 import numpy as np
 
-from gripcomfort.units import gpa_to_kpa, kn_to_n
+from gripcomfort.units import gpa_to_kpa, kn_to_n, kpa_to_gpa
 
 N_REGIONS = 23
 COMFORT_REGIONS = (5, 8, 9, 18, 23)
@@ -26,8 +34,47 @@ def triangle_areas(node_x, tris):
     return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
+def node_normals(node_x, tris):
+    """Area-weighted unit normals (n, 3) of the nodes of triangles `tris` (zero elsewhere)."""
+    a, b, c = (node_x[tris[:, k]] for k in range(3))
+    fn = np.cross(b - a, c - a)                                     # 2 × area × unit normal
+    out = np.zeros_like(node_x, dtype=float)
+    for k in range(3):
+        np.add.at(out, tris[:, k], fn)
+    norm = np.linalg.norm(out, axis=1)
+    return np.divide(out, norm[:, None], out=np.zeros_like(out), where=norm[:, None] > 0)
+
+
+def sensor_average(node_x, node_p_kpa, node_area, tris, radius_mm):
+    """Nodal pressure averaged over a disc of `radius_mm` on the skin (area-weighted).
+
+    p̄_i = Σ_j A_j p_j / Σ_j A_j over the skin nodes j with |x_j − x_i| <= radius and
+    n_i · n_j > 0 (A_j tributary areas, n unit nodal normals). Nodes off the skin keep p.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.spatial import cKDTree
+
+    p = np.asarray(node_p_kpa, float)
+    if radius_mm <= 0:
+        return p.copy()
+    skin = np.flatnonzero(node_area > 0)
+    x = node_x[skin]
+    pairs = cKDTree(x).query_pairs(radius_mm, output_type="ndarray")
+    normals = node_normals(node_x, tris)[skin]
+    same_side = np.einsum("ij,ij->i", normals[pairs[:, 0]], normals[pairs[:, 1]]) > 0
+    pairs = pairs[same_side]
+    n = len(skin)
+    rows = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(n)])
+    cols = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(n)])
+    W = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))     # disc membership
+    a = node_area[skin]
+    out = p.copy()
+    out[skin] = (W @ (a * p[skin])) / (W @ a)
+    return out
+
+
 def region_pressures(node_x, node_normal_force, tris, tri_region, *, threshold_kpa=0.5,
-                     n_regions=N_REGIONS):
+                     n_regions=N_REGIONS, averaging_mm=0.0):
     """Pressure statistics per region.
 
     Parameters
@@ -37,6 +84,7 @@ def region_pressures(node_x, node_normal_force, tris, tri_region, *, threshold_k
     tris : (m, 3) int — skin triangles (node indices).
     tri_region : (m,) int — region of each triangle, 1..n_regions, 0 for none.
     threshold_kpa : nodes with a pressure at or below this are not "loaded".
+    averaging_mm : radius of the sensor cell (see the module docstring); 0 = nodal pressures.
 
     Returns
     -------
@@ -51,6 +99,9 @@ def region_pressures(node_x, node_normal_force, tris, tri_region, *, threshold_k
     node_area = np.bincount(tris.ravel(), np.repeat(third, 3), minlength=len(node_x))
     with np.errstate(divide="ignore", invalid="ignore"):
         node_p_kpa = np.where(node_area > 0, gpa_to_kpa(force / node_area), 0.0)
+    if averaging_mm > 0:
+        node_p_kpa = sensor_average(node_x, node_p_kpa, node_area, tris, averaging_mm)
+        force = np.where(node_area > 0, kpa_to_gpa(node_p_kpa) * node_area, force)
     loaded = node_p_kpa > threshold_kpa
 
     corner_node = tris.ravel()
