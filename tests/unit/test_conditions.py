@@ -81,3 +81,34 @@ def test_bad_toml_and_unknown_hand(tmp_path):
     p2, _ = _write_variant(tmp_path, 'hand = "p95"', 'hand = "p99"')
     with pytest.raises(InputError, match="unknown hand 'p99'"):
         Matrix.load(p2)
+
+
+def test_candidate_parameters_are_set_parameters_with_checks():
+    m = Matrix.load(overrides={"torque_scale_index": 1.3, "thumb_cm_torque_scale": 0.5,
+                               "moment_arm_fraction": 0.4, "sensor_averaging_mm": 0,
+                               "torque_magnification_per_mm": 0.02})
+    p = m.conditions()[0].parameters
+    assert (p["torque_scale_index"], p["thumb_cm_torque_scale"], p["moment_arm_fraction"],
+            p["sensor_averaging_mm"]) == (1.3, 0.5, 0.4, 0)
+    for bad, match in ((("moment_arm_fraction", 1.0), "fraction between 0 and 1"),
+                       (("moment_arm_fraction", 0.0), "fraction between 0 and 1"),
+                       (("torque_scale_ring", 0.0), "positive"),
+                       (("sensor_averaging_mm", -1.0), "non-negative"),
+                       (("torque_magnification_per_mm", -0.1), "non-negative"),
+                       (("torque_magnification_per_mm", "big"), "finite number")):
+        with pytest.raises(InputError, match=match):
+            Matrix.load(overrides=dict([bad]))
+
+
+def test_torque_magnification_per_mm_replaces_the_matrix_scale():
+    from gripcomfort.conditions import MAGNIFICATION_FROM_MM
+    from gripcomfort.torques import load_torque_sets
+
+    assert MAGNIFICATION_FROM_MM == load_torque_sets().estimate_diameter_mm
+    by_d = lambda m: {c.diameter_mm: c.torque_scale for c in m.conditions()}  # noqa: E731
+    # unset: the matrix's per-diameter scales; the bundled 2.0/1.5/1.0 is m = 0.05 exactly
+    assert by_d(Matrix.load()) == by_d(Matrix.load(overrides={"torque_magnification_per_mm": 0.05}))
+    got = by_d(Matrix.load(overrides={"torque_magnification_per_mm": 0.02, "torque_scale": 2.0}))
+    assert got == {40.0: pytest.approx(2.0 * 1.4), 50.0: pytest.approx(2.0 * 1.2), 60.0: 2.0}
+    assert by_d(Matrix.load(overrides={"torque_magnification_per_mm": 0})) == {
+        40.0: 1.0, 50.0: 1.0, 60.0: 1.0}

@@ -55,3 +55,34 @@ def test_loaded_area_mean_ignores_unloaded_nodes():
     assert out[5]["mean_kpa"] == pytest.approx(100.0, rel=1e-12)
     assert out[5]["contact_area_mm2"] == pytest.approx(node_area[patch].sum(), rel=1e-12)
     assert out[8]["force_n"] == 0.0
+
+
+def _areas(node_x, tris):
+    from gripcomfort.post.regions import triangle_areas
+    third = triangle_areas(node_x, tris) / 3
+    return np.bincount(tris.ravel(), np.repeat(third, 3), minlength=len(node_x))
+
+
+def test_sensor_averaging_off_is_the_nodal_result():
+    node_x, tris, region = grid()
+    rng = np.random.default_rng(1)
+    force = rng.uniform(0, 80e-6, len(node_x)) * _areas(node_x, tris)
+    assert region_pressures(node_x, force, tris, region, averaging_mm=0.0) == \
+        region_pressures(node_x, force, tris, region)
+
+
+def test_sensor_averaging_spreads_a_peak_and_keeps_the_loaded_total_near():
+    node_x, tris, region = grid(n=20, h=1.0)
+    area = _areas(node_x, tris)
+    force = np.zeros(len(node_x))
+    spot = np.argmin(np.linalg.norm(node_x - [5.0, 10.0, 0.0], axis=1))   # inside region 5
+    force[spot] = 200e-6 * area[spot]                                       # 200 kPa on one node
+    raw = region_pressures(node_x, force, tris, region)
+    avg = region_pressures(node_x, force, tris, region, averaging_mm=2.0)
+    # the disc of radius 2 mm around the spot holds 13 nodes of 1 mm² each: 200/13 kPa each
+    assert raw[5]["peak_kpa"] == pytest.approx(200.0)
+    assert avg[5]["peak_kpa"] == pytest.approx(200.0 / 13, rel=1e-12)
+    assert avg[5]["contact_area_mm2"] == pytest.approx(13.0, rel=1e-12)
+    # interior of a flat sheet: each node of the disc sees the same 13-node disc → force kept
+    assert avg[5]["force_n"] == pytest.approx(raw[5]["force_n"], rel=1e-12)
+    assert avg[5]["mean_kpa"] < raw[5]["mean_kpa"]

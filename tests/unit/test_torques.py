@@ -183,3 +183,45 @@ def test_bad_torque_set_file_names_the_set_and_line(tmp_path):
     with pytest.raises(InputError, match="torque set M3") as exc:
         load_torque_sets(bad)
     assert exc.value.line == text.splitlines().index('id = "M3"') + 1
+
+
+def _with(cond, **params):
+    from dataclasses import replace
+
+    return replace(cond, parameters={**cond.parameters, **params})
+
+
+def test_digit_torque_scales_multiply_exactly_that_digits_joints():
+    cond = {c.case_id: c for c in Matrix.load().conditions()}["D50-p50-M1-index"]
+    base = condition_torques(cond)
+    for digit in ("thumb", "index", "middle", "ring", "little"):
+        got = condition_torques(_with(cond, **{f"torque_scale_{digit}": 1.7}))
+        for j, t in base.items():
+            k = 1.7 if j.startswith(digit + "_") else 1.0
+            assert got[j] == pytest.approx(k * t, rel=1e-14, abs=0), (digit, j)
+    got = condition_torques(_with(cond, thumb_cm_torque_scale=0.5))
+    for j, t in base.items():
+        assert got[j] == pytest.approx((0.5 if j in ("thumb_cm_y", "thumb_cm_z") else 1) * t,
+                                       rel=1e-14, abs=0)
+
+
+def test_moment_arm_fraction_moves_the_force_along_the_phalanx():
+    cond = Matrix.load().conditions()[0]
+    mid = condition_torques(cond)
+    assert condition_torques(_with(cond, moment_arm_fraction=0.5)) == mid
+    distal = condition_torques(_with(cond, moment_arm_fraction=0.7))
+    proximal = condition_torques(_with(cond, moment_arm_fraction=0.3))
+    # a force further out on the distal phalanx has a longer arm about the DIP
+    for f in ("index", "middle", "ring", "little"):
+        assert proximal[f"{f}_dip"] < mid[f"{f}_dip"] < distal[f"{f}_dip"]
+    assert proximal["thumb_ip"] < mid["thumb_ip"] < distal["thumb_ip"]
+    # the thumb CM torques come from the thumb rule, not from the estimate
+    assert distal["thumb_cm_y"] == mid["thumb_cm_y"]
+
+
+def test_condition_torques_follow_the_magnification_parameter():
+    cond = {c.case_id: c for c in Matrix.load().conditions()}["D40-p95-M7-index"]
+    t0 = condition_torques(_with(cond, torque_magnification_per_mm=0.0))
+    t1 = condition_torques(_with(cond, torque_magnification_per_mm=0.1))
+    for j in t0:
+        assert t1[j] == pytest.approx(3.0 * t0[j], rel=1e-14)     # 1 + 0.1 * (60 - 40)
