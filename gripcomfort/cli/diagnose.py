@@ -5,22 +5,26 @@ from pathlib import Path
 import click
 
 from gripcomfort import InputError
-from gripcomfort.cli.options import json_option
+from gripcomfort.cli.options import (BUNDLED, json_option, load_matrix, mesh_size_option,
+                                     overrides_option)
 
 DEMOS = ("null", "linear", "quadratic", "level", "interaction", "region_diameter",
          "multiplicative", "table5", "resimulate")
-NEEDS_PIPELINE = ("{what} needs the grasp pipeline (`gripcomfort run` with --set overrides), "
-                  "which this build does not have yet; give --simulated DATASET.csv instead "
-                  "(or try --demo resimulate, an analytic stand-in)")
 
 
 @click.command(name="diagnose")
 @click.argument("measured", required=False, type=click.Path(dir_okay=False))
 @click.option("--simulated", type=click.Path(dir_okay=False), default=None,
               help="Simulated dataset (dataset.csv or any CSV with key columns and targets).")
-@click.option("--matrix", type=click.Path(dir_okay=False), default=None,
-              help="Simulate this matrix first (needs the grasp pipeline).")
-@click.option("--resimulate", is_flag=True, help="Physical cause: sensitivity re-simulations.")
+@click.option("--matrix", is_flag=False, flag_value=BUNDLED, default=None, metavar="[FILE]",
+              help="Simulate the cases of this matrix that the measured data name (bare "
+              "--matrix: the bundled paper design), cached under OUT/simulations.")
+@mesh_size_option
+@overrides_option
+@click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True,
+              help="Cases solved at once in local processes (with --matrix).")
+@click.option("--resimulate", is_flag=True, help="Physical cause: sensitivity re-simulations "
+              "of the matrix (needs --matrix).")
 @click.option("--candidates", default=None, metavar="A,B,C",
               help="Candidate parameters for --resimulate (default: all).")
 @click.option("--fdr", type=float, default=None, help="False-discovery rate (default 0.02).")
@@ -30,10 +34,15 @@ NEEDS_PIPELINE = ("{what} needs the grasp pipeline (`gripcomfort run` with --set
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True,
               help="Output directory.")
 @json_option
-def command(measured, simulated, matrix, resimulate, candidates, fdr, demo, seed, out_dir,
-            json_path):
+def command(measured, simulated, matrix, mesh_size, overrides, jobs, resimulate, candidates, fdr,
+            demo, seed, out_dir, json_path):
     """Diagnose MEASURED.csv against a simulated dataset: errors, findings, cause, extension,
-    gain. Writes diagnosis.md, errors.csv, findings.csv and residual plots to --out."""
+    gain. Writes diagnosis.md, errors.csv, findings.csv and residual plots to --out.
+
+    With --matrix the simulated dataset is simulated here (the cases the measured rows name,
+    with --set/--mesh-size applied), into OUT/simulations/<hash of the overrides>/, resumable;
+    --resimulate re-simulates them with each candidate parameter changed.
+    """
     from gripcomfort.diagnose import ALPHA, cause, diagnose, fixtures, report
 
     out = Path(out_dir)
@@ -67,13 +76,20 @@ def command(measured, simulated, matrix, resimulate, candidates, fdr, demo, seed
     else:
         if not measured:
             raise InputError("MEASURED.csv is required (or --demo KIND)")
-        if matrix:
-            raise InputError(NEEDS_PIPELINE.format(what="--matrix"), path=matrix)
-        if resimulate:
-            raise InputError(NEEDS_PIPELINE.format(what="--resimulate"))
-        if not simulated:
+        if matrix and simulated:
+            raise InputError("give either --simulated DATASET.csv or --matrix M, not both")
+        if resimulate and not matrix:
+            raise InputError("--resimulate re-simulates a matrix: give --matrix M (it cannot "
+                             "re-simulate a --simulated file)")
+        if not (simulated or matrix):
             raise InputError("give --simulated DATASET.csv (or --matrix M)", path=measured)
-    if simulate is not None:
+    if matrix:
+        from gripcomfort.diagnose.simulate import diagnose_matrix
+
+        d = diagnose_matrix(measured, load_matrix(matrix, mesh_size, overrides), out,
+                            resimulate=resimulate, candidates=cands, alpha=fdr or ALPHA,
+                            jobs=jobs, progress=click.echo)
+    elif simulate is not None:
         import pandas as pd
         meas_df = pd.read_csv(measured)
         d = diagnose(meas_df, simulated, simulate=simulate, candidates=cands,

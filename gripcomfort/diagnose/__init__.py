@@ -55,7 +55,8 @@ class Diagnosis:
 
 
 def diagnose(measured, simulated=None, *, simulate=None, candidates=None, alpha=ALPHA,
-             covariates_for_parameters=("diameter_mm",)):
+             covariates_for_parameters=("diameter_mm",), search="brent", grid_points=9,
+             max_evals=14):
     """Run the whole diagnosis (no files written; see report.write).
 
     Parameters
@@ -64,6 +65,9 @@ def diagnose(measured, simulated=None, *, simulate=None, candidates=None, alpha=
         `simulated` None, the baseline simulation simulate({}) is used.
     simulate : callable(overrides) -> simulated DataFrame, for the physical cause (b).
     candidates : candidate parameter names for (b) (default: all of cause.CANDIDATES).
+    search, grid_points, max_evals : how (b) recalibrates (cause.physical_cause); with the
+        finite-element pipeline (simulate.PipelineSimulator) use search="secant",
+        grid_points=0: every simulation costs minutes.
     """
     import pandas as pd
 
@@ -86,6 +90,8 @@ def diagnose(measured, simulated=None, *, simulate=None, candidates=None, alpha=
     if simulate is not None:
         cands = list(candidates or _cause.CANDIDATES)
         d.physical = _cause.physical_cause(measured, simulate, cands,
-                                           covariates=covariates_for_parameters)
+                                           covariates=covariates_for_parameters,
+                                           search=search, grid_points=grid_points,
+                                           max_evals=max_evals)
         d.physical_gain = _cause.physical_gain(d.physical, weights)
     return d

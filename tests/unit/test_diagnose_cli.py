@@ -57,12 +57,13 @@ def test_bad_input_exit_2_one_line(tmp_path):
     assert r.exit_code == 2 and "subject" in r.output
 
 
-def test_matrix_and_resimulate_need_the_grasp_pipeline(tmp_path):
+def test_matrix_and_simulated_exclude_each_other_and_resimulate_needs_a_matrix(tmp_path):
     m = tmp_path / "m.csv"
     m.write_text("subject,diameter_mm,comfort\nS1,40,0.1\n")
-    for extra in (["--matrix", "decks/matrix.toml"], ["--resimulate", "--simulated", str(m)]):
+    for extra, says in ((["--matrix", "decks/matrix.toml", "--simulated", str(m)], "not both"),
+                        (["--resimulate", "--simulated", str(m)], "give --matrix")):
         r = CliRunner().invoke(main, ["diagnose", str(m), *extra, "--out", str(tmp_path / "o")])
-        assert r.exit_code == 2 and "needs the grasp pipeline" in r.output
+        assert r.exit_code == 2 and says in r.output, r.output
     r = CliRunner().invoke(main, ["diagnose", "--demo", "resimulate", "--candidates", "nope",
                                   "--out", str(tmp_path / "o")])
     assert r.exit_code == 2 and "unknown" in r.output
