@@ -93,5 +93,9 @@ def diagnose(measured, simulated=None, *, simulate=None, candidates=None, alpha=
                                            covariates=covariates_for_parameters,
                                            search=search, grid_points=grid_points,
                                            max_evals=max_evals)
-        d.physical_gain = _cause.physical_gain(d.physical, weights)
+        if res.n_clusters >= 3:      # held-out clusters to validate on, as for (a)
+            d.physical_gain = _cause.physical_gain(d.physical, weights)
+        else:
+            d.notes.append(f"{res.n_clusters} {res.cluster_name}(s): too few to validate the "
+                           "recalibration on held-out data (needs 3)")
     return d

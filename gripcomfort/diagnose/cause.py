@@ -39,8 +39,9 @@ class Candidate:
     description: str
 
 
-# The model parameters of issue 6. The first four are `gripcomfort.conditions.PARAMETERS` today;
-# the others are the names we ask the grasp pipeline to accept as `--set` overrides.
+# The model parameters of issue 6, every one a `gripcomfort.conditions.PARAMETERS` entry (a `--set`
+# override) with the same default, except torque_magnification_per_mm: its parameter default is
+# None (the matrix's per-diameter torque_scale), of which 0.05 is the bundled matrix's value.
 CANDIDATES = {c.name: c for c in (
     Candidate("friction_object", 0.6, 0.1, 1.2, "skin–object Coulomb friction"),
     Candidate("fat_stiffness_scale", 1.0, 0.25, 4.0, "scale of the fat's Ogden moduli"),

@@ -96,3 +96,21 @@ def test_cli_matrix_without_resimulate_uses_the_simulated_dataset(tmp_path, fake
                                   "--simulated", str(tmp_path / "m.csv"), "--out",
                                   str(tmp_path / "o")])
     assert r.exit_code == 2 and "--matrix" in r.output
+
+
+def test_every_candidate_is_a_set_parameter_with_its_default_and_valid_bounds():
+    from gripcomfort.conditions import PARAMETERS
+    from gripcomfort.diagnose.cause import CANDIDATES
+
+    m = Matrix.load()
+    for c in CANDIDATES.values():
+        assert c.name in PARAMETERS
+        if c.name == "torque_magnification_per_mm":    # None: the matrix's 2.0/1.5/1.0
+            assert PARAMETERS[c.name] is None
+            by_d = {k.diameter_mm: k.torque_scale
+                    for k in m.with_overrides({c.name: c.default}).conditions()}
+            assert by_d == {k.diameter_mm: k.torque_scale for k in m.conditions()}
+        else:
+            assert PARAMETERS[c.name] == c.default, c.name
+        for v in (c.low, c.high, c.default + 0.1 * (c.high - c.low)):   # the values tried
+            m.with_overrides({c.name: v})
