@@ -235,7 +235,7 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
         fits[(c.name, None)] = (share, beta, ssr, X)
         ranking.append((c.name, share))
         for z in covariates:
-            if z not in base.frame:
+            if z not in base.frame or base.frame[z].nunique() < 2:   # one level: no slope
                 continue
             zc = np.tile(base.frame[z].to_numpy(float), len(targets))[ok]
             zc = zc - np.nanmean(zc)
