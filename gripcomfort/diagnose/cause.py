@@ -220,15 +220,20 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
     sim0 = _stack(base, targets, scale, "sim")
     r = _stack(base, targets, scale)
     meas = r + sim0
-    ok = np.isfinite(r)
-    sst = float(((r[ok] - r[ok].mean()) ** 2).sum())
-    n = int(ok.sum())
     sens, ranking, fits = {}, [], {}
     for c in cands:
         h = 0.1 * (c.high - c.low)
         step = c.default + h if c.default + h <= c.high else c.default - h
-        dsim = (run({c.name: step}) - sim0) / (step - c.default)
-        sens[c.name] = dsim
+        sens[c.name] = (run({c.name: step}) - sim0) / (step - c.default)
+    # trials every sensitivity run simulated (a case that failed to converge is NaN): the
+    # candidates are compared on the same rows
+    ok = np.isfinite(r) & np.all([np.isfinite(v) for v in sens.values()], axis=0)
+    if not ok.any():
+        raise ValueError("no measured trial has a simulated value in every sensitivity run")
+    sst = float(((r[ok] - r[ok].mean()) ** 2).sum())
+    n = int(ok.sum())
+    for c in cands:
+        dsim = sens[c.name]
         X = np.column_stack([np.ones(n), dsim[ok]])
         beta, ssr = _ols(r[ok], X)
         share = 1.0 - ssr / sst
@@ -351,7 +356,7 @@ def physical_gain(cause, weights=None):
     w = (fine - values[idx]) / (values[idx + 1] - values[idx])
     sim_f = sims[idx] * (1 - w)[:, None] + sims[idx + 1] * w[:, None]
     clusters = np.tile(base.clusters, len(targets))
-    ok = np.isfinite(meas)
+    ok = np.isfinite(meas) & np.isfinite(sims).all(axis=0)
     name, parts = folds(base)
     labels = np.unique(base.clusters)
     G = len(labels)

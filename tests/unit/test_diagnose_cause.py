@@ -72,3 +72,41 @@ def test_parameter_times_covariate_is_preferred_when_the_parameter_drifts_with_d
     for d, truth in ((40.0, 0.6), (50.0, 0.45), (60.0, 0.3)):
         assert by[d] == pytest.approx(truth, rel=0.2)
     assert all(p.rmse_after[t] < p.rmse_before[t] for t in p.rmse_before)
+
+
+def test_secant_search_recalibrates_in_a_few_simulations_and_validates_on_them():
+    from gripcomfort.diagnose import diagnose
+
+    cases, trials, _ = fixtures.design(11, n_subjects=8)
+    simulate = cause.toy_simulator(cases)
+    measured = cause.toy_measured(simulate, trials, {"friction_object": 0.35}, seed=3)
+    d = diagnose(measured, simulate=simulate, candidates=["friction_object", "fat_stiffness_scale"],
+                 search="secant", grid_points=0, max_evals=4)
+    p = d.physical
+    assert p.parameter == "friction_object"
+    assert abs(p.recalibrated - 0.35) <= 0.2 * 0.35, p.recalibrated
+    # baseline, two sensitivities, at most 4 secant steps; the gain reuses those simulations
+    assert p.evaluations <= 7
+    # the grid of the held-out gain: every friction value simulated (step, secant steps) and the
+    # default; not the fat sensitivity run
+    assert len(p.grid[0]) == p.evaluations - 1
+    assert d.physical_gain.relative_reduction > 0
+
+
+def test_a_case_that_did_not_converge_in_one_run_is_left_out_not_propagated():
+    cases, trials, _ = fixtures.design(4, n_subjects=8)
+    toy = cause.toy_simulator(cases)
+    first = cases["case"].iloc[0]
+
+    def simulate(overrides):
+        out = toy(overrides)
+        if overrides.get("fat_stiffness_scale"):      # this run lost a case
+            out.loc[out["case"] == first, ["comfort", *fixtures.PRESSURES]] = np.nan
+        return out
+
+    meas = cause.toy_measured(toy, trials, {"friction_object": 0.35}, seed=1)
+    p = cause.physical_cause(meas, simulate, ["friction_object", "fat_stiffness_scale"],
+                             search="secant", grid_points=0)
+    assert p.parameter == "friction_object"
+    assert np.isfinite(p.share) and all(np.isfinite(s) for _, s in p.ranking)
+    assert abs(p.recalibrated - 0.35) <= 0.2 * 0.35
