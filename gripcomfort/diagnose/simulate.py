@@ -127,7 +127,7 @@ class PipelineSimulator:
         solve = {k: v for k, v in ov.items() if k not in POST_ONLY}
         solve_dir = self.cache_dir / override_hash(solve)
         self._note(solve_dir, solve)
-        self.progress(f"simulating {len(self.case_ids or [])} cases with "
+        self.progress(f"simulating {len(self.case_ids) if self.case_ids else 'all'} cases with "
                       f"{solve or 'no overrides'} in {solve_dir}")
         m = self.matrix.with_overrides(solve)
         path = run_matrix(m, solve_dir, jobs=self.jobs, case_ids=self.case_ids,
@@ -136,7 +136,7 @@ class PipelineSimulator:
         if solve != ov:           # post-processing parameters: re-post the solved cases
             own = self.cache_dir / override_hash(ov)
             self._note(own, ov, solved_in=solve_dir)
-            path = self._repost(m.with_overrides(ov), solve_dir, own)
+            path = self._repost(path, ov["sensor_averaging_mm"], solve_dir, own)
         return self._rows(pd.read_csv(path))
 
     def _note(self, directory, ov, solved_in=None):
@@ -147,15 +147,15 @@ class PipelineSimulator:
             note["solved_in"] = str(solved_in)
         write_json(directory / "overrides.json", note)
 
-    def _repost(self, matrix, solve_dir, own_dir):
+    def _repost(self, solved, averaging_mm, solve_dir, own_dir):
+        """The solved dataset's rows with the region pressures of the sensor averaging."""
         from gripcomfort.pipeline import score_dataset
 
         rows = []
-        for cond in matrix.conditions(self.case_ids):
-            d = solve_dir / "cases" / cond.case_id
-            row = json.loads((d / "row.json").read_text())
-            if row.get("converged") and (d / "result.npz").is_file():
-                row.update(post_case(d, cond.case_id, cond.parameters["sensor_averaging_mm"]))
+        for row in pd.read_csv(solved).to_dict("records"):
+            d = solve_dir / "cases" / row["case"]
+            if _true(row.get("converged")) and (d / "result.npz").is_file():
+                row.update(post_case(d, row["case"], averaging_mm))
             rows.append(row)
         path = own_dir / "dataset.csv"
         write_text(path, score_dataset(pd.DataFrame(rows)).to_csv(index=False))
@@ -165,9 +165,14 @@ class PipelineSimulator:
         targets = [c for c in df.columns if errors.TARGET_RE.match(c)]
         cols = [c for c in ROW_COLUMNS if c in df] + targets
         out = df[cols].copy()
-        ok = out["converged"].astype(str).str.lower().isin(("true", "1", "1.0"))
-        out.loc[~ok.to_numpy(), targets] = np.nan
+        ok = out["converged"].map(_true).to_numpy(bool)
+        out.loc[~ok, targets] = np.nan
         return out.reset_index(drop=True)
+
+
+def _true(value):
+    """A dataset's `converged` cell (bool, or its CSV spelling) as a bool."""
+    return str(value).strip().lower() in ("true", "1", "1.0", "yes")
 
 
 def post_case(case_dir, case_id, averaging_mm):

@@ -12,12 +12,11 @@ contributes to both regions. Per region:
 - ``peak_kpa``: the largest nodal pressure among the region's nodes.
 
 A pressure-sensor sheet does not see nodal pressures: each cell reports the mean over its
-area. With ``averaging_mm`` = ρ > 0 every nodal pressure is first replaced by the area-weighted
-mean of the nodal pressures over the disc of radius ρ around the node on the skin (the skin
-nodes within a straight distance ρ whose surface faces the same way, normals within 90°, so
-that the far side of a finger or a neighbouring finger does not count), and the region
-statistics are taken of these sensor pressures (force = sensor pressure × tributary area).
-A uniform pressure is left as it is; 0 = off.
+area. With ``averaging_mm`` = ρ > 0 every nodal pressure is first replaced by the mean of the
+(linearly interpolated) pressure field over the skin within a straight distance ρ of the node,
+on the triangles that face the same way (so that the far side of a finger does not count;
+`sensor_average`), and the region statistics are taken of these sensor pressures (force =
+sensor pressure × tributary area). A uniform pressure is left as it is; 0 = off.
 """
 
 import numpy as np
@@ -45,31 +44,61 @@ def node_normals(node_x, tris):
     return np.divide(out, norm[:, None], out=np.zeros_like(out), where=norm[:, None] > 0)
 
 
-def sensor_average(node_x, node_p_kpa, node_area, tris, radius_mm):
-    """Nodal pressure averaged over a disc of `radius_mm` on the skin (area-weighted).
+MAX_SUBDIVISION = 12     # sub-triangles per edge when sampling the skin for sensor averaging
 
-    p̄_i = Σ_j A_j p_j / Σ_j A_j over the skin nodes j with |x_j − x_i| <= radius and
-    n_i · n_j > 0 (A_j tributary areas, n unit nodal normals). Nodes off the skin keep p.
+
+def _subtriangle_points(k):
+    """Barycentric (u, v) of the centroids of the k² equal sub-triangles of a triangle."""
+    up = [((i + 1 / 3) / k, (j + 1 / 3) / k) for i in range(k) for j in range(k - i)]
+    down = [((i + 2 / 3) / k, (j + 2 / 3) / k) for i in range(k - 1) for j in range(k - 1 - i)]
+    return np.array(up + down)
+
+
+def sensor_average(node_x, node_p_kpa, node_area, tris, radius_mm):
+    """Pressure averaged over the skin within `radius_mm` of each skin node (a sensor cell).
+
+    The pressure field is the nodal pressure interpolated linearly over each skin triangle; it is
+    sampled at the centroids of k² equal sub-triangles per triangle (k so that a sub-triangle
+    is at most half the radius across, at most MAX_SUBDIVISION), each sample weighted by its
+    area. p̄_i = Σ w_q p(q) / Σ w_q over the samples q with |q − x_i| <= radius on triangles
+    facing the node's way (triangle normal · n_i > 0: not the far side of a finger). The disc
+    mean of a constant is the constant, and of a linear field on a flat mesh point-symmetric
+    about the node (a regular grid) the node's own value. Nodes off the skin, or with no sample
+    within the radius, keep their pressure.
     """
-    from scipy.sparse import csr_matrix
     from scipy.spatial import cKDTree
 
     p = np.asarray(node_p_kpa, float)
-    if radius_mm <= 0:
-        return p.copy()
-    skin = np.flatnonzero(node_area > 0)
-    x = node_x[skin]
-    pairs = cKDTree(x).query_pairs(radius_mm, output_type="ndarray")
-    normals = node_normals(node_x, tris)[skin]
-    same_side = np.einsum("ij,ij->i", normals[pairs[:, 0]], normals[pairs[:, 1]]) > 0
-    pairs = pairs[same_side]
-    n = len(skin)
-    rows = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(n)])
-    cols = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(n)])
-    W = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))     # disc membership
-    a = node_area[skin]
     out = p.copy()
-    out[skin] = (W @ (a * p[skin])) / (W @ a)
+    if radius_mm <= 0 or len(tris) == 0:
+        return out
+    tris = np.asarray(tris, np.int64)
+    a, b, c = (node_x[tris[:, j]] for j in range(3))
+    edge = max(np.linalg.norm(b - a, axis=1).max(), np.linalg.norm(c - b, axis=1).max(),
+               np.linalg.norm(a - c, axis=1).max())
+    k = int(min(MAX_SUBDIVISION, max(1, np.ceil(2.0 * edge / radius_mm))))
+    uv = _subtriangle_points(k)                                        # (k², 2)
+    u, v = uv[:, 0][None, :, None], uv[:, 1][None, :, None]
+    pts = (a[:, None] + u * (b - a)[:, None] + v * (c - a)[:, None]).reshape(-1, 3)
+    pa, pb, pc = (p[tris[:, j]][:, None] for j in range(3))
+    pq = (pa * (1 - uv[:, 0] - uv[:, 1]) + pb * uv[:, 0] + pc * uv[:, 1]).ravel()
+    area = triangle_areas(node_x, tris)
+    wq = np.repeat(area / len(uv), len(uv))
+    tri_n = np.cross(b - a, c - a)
+    tri_n /= np.maximum(np.linalg.norm(tri_n, axis=1), 1e-300)[:, None]
+    tri_of = np.repeat(np.arange(len(tris)), len(uv))
+
+    skin = np.flatnonzero(node_area > 0)
+    near = cKDTree(node_x[skin]).sparse_distance_matrix(cKDTree(pts), radius_mm,
+                                                        output_type="coo_matrix")
+    rows, cols = near.row, near.col
+    n_node = node_normals(node_x, tris)[skin]
+    facing = np.einsum("ij,ij->i", n_node[rows], tri_n[tri_of[cols]]) > 0
+    rows, cols = rows[facing], cols[facing]
+    wsum = np.bincount(rows, wq[cols], minlength=len(skin))
+    psum = np.bincount(rows, wq[cols] * pq[cols], minlength=len(skin))
+    has = wsum > 0
+    out[skin[has]] = psum[has] / wsum[has]
     return out
 
 

@@ -76,3 +76,12 @@ def test_resimulate_names_fat_stiffness_and_recalibrates_it(tmp_path):
     assert "1 cases: 1 already solved, 0 to solve" in said
     base = pd.read_csv(cache / "baseline" / "dataset.csv")
     np.testing.assert_array_equal(again[loaded].to_numpy(), base[loaded].to_numpy())
+
+    # sensor averaging is post-processing: the baseline's solved case is re-posted, not re-solved
+    said.clear()
+    sim = PipelineSimulator(m, cache, [CASE], progress=said.append)
+    avg = sim({"sensor_averaging_mm": 4.0})
+    assert "1 cases: 1 already solved, 0 to solve" in said
+    assert (sim.directory({"sensor_averaging_mm": 4.0}) / "dataset.csv").is_file()
+    peak = max(loaded, key=lambda c: base[c].iloc[0])
+    assert avg[peak].iloc[0] < base[peak].iloc[0]       # a 4 mm cell flattens the peak region

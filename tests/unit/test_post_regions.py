@@ -71,7 +71,7 @@ def test_sensor_averaging_off_is_the_nodal_result():
         region_pressures(node_x, force, tris, region)
 
 
-def test_sensor_averaging_spreads_a_peak_and_keeps_the_loaded_total_near():
+def test_sensor_averaging_spreads_a_peak_over_the_cell():
     node_x, tris, region = grid(n=20, h=1.0)
     area = _areas(node_x, tris)
     force = np.zeros(len(node_x))
@@ -79,10 +79,10 @@ def test_sensor_averaging_spreads_a_peak_and_keeps_the_loaded_total_near():
     force[spot] = 200e-6 * area[spot]                                       # 200 kPa on one node
     raw = region_pressures(node_x, force, tris, region)
     avg = region_pressures(node_x, force, tris, region, averaging_mm=2.0)
-    # the disc of radius 2 mm around the spot holds 13 nodes of 1 mm² each: 200/13 kPa each
+    # the interpolated field is a hat of integral 200 kPa x 1 mm2 lying wholly inside the 2 mm
+    # disc around the spot: the cell there reads 200 / (pi 2^2) kPa (sampling of the disc: 2%)
     assert raw[5]["peak_kpa"] == pytest.approx(200.0)
-    assert avg[5]["peak_kpa"] == pytest.approx(200.0 / 13, rel=1e-12)
-    assert avg[5]["contact_area_mm2"] == pytest.approx(13.0, rel=1e-12)
-    # interior of a flat sheet: each node of the disc sees the same 13-node disc → force kept
-    assert avg[5]["force_n"] == pytest.approx(raw[5]["force_n"], rel=1e-12)
-    assert avg[5]["mean_kpa"] < raw[5]["mean_kpa"]
+    assert avg[5]["peak_kpa"] == pytest.approx(200.0 / (np.pi * 4.0), rel=0.02)
+    assert avg[5]["contact_area_mm2"] > 4 * raw[5]["contact_area_mm2"]
+    assert avg[5]["mean_kpa"] < raw[5]["mean_kpa"] / 4
+    assert avg[8]["force_n"] == 0.0                                         # 5 mm away: none

@@ -8,11 +8,13 @@
    placed at f along the arc instead of the chord, or an arm f·L, misses by ≥ 1e-3 mm for
    f ≠ 1/2 (the arc and chord midpoints share a radius); tol 1e-9.
 2. Sensor averaging (post.regions, sensor_averaging_mm ρ). Problem: a flat sheet of 1 mm squares
-   under (a) a uniform pressure, (b) the linear field p = a + b·x. Exact answer: the area-weighted
-   disc mean of a constant is the constant everywhere, and of a linear field it is the field's
-   value at every node whose disc is symmetric (nodes more than ρ from the edge, whose
-   discs hold no edge node of half area), since
-   the offsets of a symmetric node set sum to zero. Tolerance 1e-12 relative.
+   (each split by the same diagonal, a mesh point-symmetric about every node) under (a) a
+   uniform pressure, (b) the linear field p = a + b·x, interpolated linearly over the triangles.
+   Exact answer: the disc mean of a constant is the constant everywhere, and of a linear field it
+   is the field's value at the disc's centre wherever the disc lies wholly on the sheet (nodes
+   more than ρ from the edge): the sub-triangle samples inside the disc are point-symmetric
+   about the node, so their offsets cancel. Tolerance 1e-12 relative; near the edge the
+   one-sided disc must differ. A node-set average or unnormalised weights fail (a) or (b).
 """
 
 import math
@@ -67,7 +69,7 @@ def test_averaging_a_linear_field_keeps_it_where_the_disc_is_whole(rho):
     x, tris, area = _sheet()
     p = 20.0 + 3.0 * x[:, 0] - 1.5 * x[:, 1]
     got = sensor_average(x, p, area, tris, rho)
-    interior = np.all((x[:, :2] > rho) & (x[:, :2] < 14.0 - rho), axis=1)   # edge nodes: half area
+    interior = np.all((x[:, :2] > rho) & (x[:, :2] < 14.0 - rho), axis=1)   # whole disc
     assert interior.sum() > 10
     np.testing.assert_allclose(got[interior], p[interior], rtol=1e-12)
     # near the edge the disc is one-sided: the mean is pulled inward (and differs)
