@@ -306,8 +306,9 @@ class HandChain:
         that phalanx is L_k/2). `arm_fraction` f moves that point to the fraction f of the chord
         from its proximal end (the paper: f = 1/2; the moment_arm_fraction parameter): the force
         still acts along the radius through it, with the arm f·R·sin Δθ / |(1−f)·e₀ + f·e₁|
-        about the proximal joint (e₀, e₁ the unit radii to the chord's ends). Finger flexion turns +x toward +z: axis −y. The thumb wraps the
-        cylinder the other way round, from the proximal side of the palm (axis +y).
+        about the proximal joint (e₀, e₁ the unit radii to the chord's ends). Finger flexion
+        turns +x toward +z: axis −y. The thumb wraps the cylinder the other way round, from the
+        proximal side of the palm (axis +y).
 
         Palm regions (our assignment to bones): 15–18 under the MCP heads and 21 (central palm,
         on the middle metacarpal) and 22 (distal hypothenar, on the little metacarpal) load the

@@ -7,7 +7,8 @@
     the grasp pipeline (`gripcomfort run --set key=value`) or a cheap analytic model. One
     sensitivity simulation per candidate gives the change of every target on every trial per
     unit of the parameter; the candidate whose linearised effect best matches the residual
-    pattern (least squares over all targets, each scaled by its residual SD) is named, with the
+    pattern (least squares over all targets; comfort in its residual SD, pressures in one common
+    kPa scale: `target_scales`) is named, with the
     share of the residual variance it explains; a parameter × covariate version (the parameter
     changing linearly with e.g. diameter) is preferred only when its extra term is significant
     (Bonferroni over the pairs tried). The named parameter is then recalibrated by a bounded 1-D
@@ -165,6 +166,20 @@ class PhysicalCause:
                 "simulations": self.evaluations}
 
 
+def target_scales(res, targets):
+    """The unit each target's residual is measured in when they are fitted together.
+
+    Comfort: its residual SD. Pressures: one common scale, the root-mean-square of the
+    pressure targets' residual SDs, so that every kPa weighs the same in every region (a
+    region's own SD, estimated from a few trials, would weight the regions at random, and would
+    blow a region with nothing but noise up to the weight of one with the whole effect).
+    """
+    sd = {t: float(np.nanstd(res.residual(t))) for t in targets}
+    kpa = [sd[t] for t in targets if t != "comfort" and np.isfinite(sd[t])]
+    common = float(np.sqrt(np.mean(np.square(kpa)))) if kpa else 1.0
+    return {t: (sd[t] if t == "comfort" else common) or 1.0 for t in targets}
+
+
 def _stack(res, targets, scale, column="res"):
     return np.concatenate([res.frame[f"{column}:{t}"].to_numpy(float) / scale[t] for t in targets])
 
@@ -196,7 +211,7 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
     evals = 1
     base = errors.join(measured, simulate({}))
     targets, keys = base.targets, base.keys
-    scale = {t: float(np.nanstd(base.residual(t))) or 1.0 for t in targets}
+    scale = target_scales(base, targets)
     want = pd.MultiIndex.from_frame(base.frame[keys])
 
     seen = {}
@@ -376,7 +391,7 @@ def physical_gain(cause, weights=None):
     W = errors.bootstrap_weights(G) if weights is None else weights
     rel = 1.0 - np.sqrt((W @ sse_a) / (W @ sse_b))
     ci = tuple(float(v) for v in np.nanpercentile(rel, [2.5, 97.5]))
-    return Gain("all targets (each scaled by its residual SD)", name, before, after,
+    return Gain("all targets (scaled: cause.target_scales)", name, before, after,
                 1.0 - after / before, ci, len(parts), len(parts), len(parts))
 
 

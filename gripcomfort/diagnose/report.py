@@ -163,7 +163,7 @@ def markdown(d, plots=()):
         what = p.parameter + (f" × {p.covariate}" if p.covariate else "")
         L += ["", f"(b) Physical: the residual pattern is best matched by **{what}**, whose "
               f"linearised effect explains {100 * p.share:.1f}% of the residual variance "
-              "(targets scaled by their residual SD).", ""]
+              "(comfort in its residual SD, pressures in one common kPa scale).", ""]
         L.append(_md_table(["candidate", "share explained"],
                            [[n, f"{100 * s:.1f}%"] for n, s in p.ranking[:10]]))
     L += ["", "## Extension", ""]

@@ -30,6 +30,7 @@ from gripcomfort.diagnose import errors
 from gripcomfort.io import write_json, write_text
 
 POST_ONLY = ("sensor_averaging_mm",)    # parameters of the post-processing, not of the solve
+SECANT_STEPS = 3     # recalibration simulations after the sensitivity runs (cause._secant)
 ROW_COLUMNS = ("case", "diameter_mm", "hand", "torque_set", "subject", "thumb", "converged")
 
 
@@ -208,7 +209,7 @@ def diagnose_matrix(measured, matrix, out_dir, *, resimulate=False, candidates=N
                                          progress=progress)
     baseline = sim({})
     kw = dict(simulate=sim, candidates=candidates, search="secant", grid_points=0,
-              max_evals=4) if resimulate else {}
+              max_evals=SECANT_STEPS) if resimulate else {}
     d = diagnose(meas, baseline, alpha=alpha or ALPHA, **kw)
     d.res.measured_path = str(measured) if not isinstance(measured, pd.DataFrame) else "measured"
     d.res.simulated_path = str(sim.directory({}) / "dataset.csv")

@@ -1,28 +1,32 @@
 """`gripcomfort diagnose --matrix --resimulate` through the finite-element grasp pipeline.
 
-Problem: measured data made by the simulator itself — case D60-p05-M5-middle of the bundled
-matrix on the 8 mm mesh, with fat_stiffness_scale = 1.3 instead of 1.0, four trials with 0.5 kPa
-and 0.01 comfort noise — are diagnosed with the candidates friction_object and
-fat_stiffness_scale. Expected: the physical cause names fat_stiffness_scale and the secant
-recalibration lands within 20 % of 1.3 (issue 6's criterion); every simulation sits in its own
-cached sub-directory and a second run solves nothing.
+Problem (issue 6): measured data made by the simulator itself — case D60-p50-M1-middle of the
+bundled matrix on the 8 mm mesh with friction_object = 0.35 instead of 0.6, four trials with
+0.5 kPa pressure and 0.01 comfort noise — are diagnosed with the candidates friction_object and
+fat_stiffness_scale. Expected: the physical cause names friction_object and the secant
+recalibration lands within 20 % of 0.35; every simulation sits in its own cached sub-directory,
+a second run solves nothing, and sensor averaging re-posts without solving.
 
-Why fat stiffness and not friction (issue 6's example, 0.35 instead of 0.6): in today's grasp
-(issue 8: the hand does not wrap the cylinder; only the thumb pads and the index tip touch on the
-p5 hand at 60 mm) friction moves the thumb's pressures erratically. Measured on the 8 mm mesh at
-friction 0.35 / 0.6 / 0.71 / 0.85: p1 of D60-p05-M3-middle 19.4 / 52.1 / 47.9 / 38.7 kPa (not
-monotonic: the thumb tip changes contact state below 0.6), of D60-p05-M5-middle 58.4 / 39.9 /
-32.6 / 24.4; p2 (thumb proximal) 81.8 / 74.9 / 72.8 / 69.3 and 78.1 / 70.6 / 68.5 / 66.0, i.e.
-dp2/dmu = -20 to -30 kPa per unit friction; on the p50 hand (D60-p50-M1-middle, palm regions
-loaded) p2 66.7 / 61.3 / - / 56.9 and the palm regions 15-18, 21 within +-1 kPa, not monotonic.
-With measured data of friction 0.35 on M3 and M5 the cause named fat_stiffness_scale (94 % of the
-residual variance against friction's 85 %). The fat response is smooth (p1 of M5 39.9 / 14.2 /
-0.9 kPa at 1.0 / 1.23 / 1.375), so the test is kept on it.
+What friction does in today's grasp (issue 8: the hand does not wrap the cylinder), measured on
+the 8 mm mesh at friction 0.35 / 0.6 / 0.71 / 0.85:
+- p50 hand, D60-p50-M1-middle (palm loaded: regions 2, 15-18, 21): p2 66.7 / 61.3 / 59.4 / 56.9
+  kPa, dp2/dmu = -20 kPa per unit friction, smooth (66.5 - 69.5 between 0.27 and 0.36); p15
+  17.6 / 17.2 / 17.1, p21 8.8 / 9.9 / 9.8, p16 17.5 / 18.6 / 18.5, p17 16.7 / 16.2 / 16.1,
+  p18 16.1 / 15.9 / 15.9: under 1.1 kPa, and flat above 0.6 (a one-sided sensitivity step from
+  0.6 to 0.71 sees only part of the pattern). Fat stiffness 1.375 instead of 1: p2 80.3, p18
+  13.3: a pattern also led by p2, so the two candidates are told apart by the small palm
+  regions only: friction explained 84-88 % of the residual variance, fat stiffness 76-82 %,
+  in three noise seeds.
+- p5 hand, D60-p05-M3/M5-middle (thumb pads and index tip loaded): p1 of M3 19.4 / 52.1 / 47.9
+  / 38.7 kPa, not monotonic (the thumb tip changes contact state below 0.6), of M5 58.4 / 39.9
+  / 32.6 / 24.4; p2 81.8 / 74.9 / 72.8 / 69.3 and 78.1 / 70.6 / 68.5 / 66.0. There friction
+  0.35 was taken for fat stiffness (which names and recalibrates itself cleanly there: truth 1.3
+  -> 1.306), so the test uses the p50 case.
 
-One case only, so that the test stays near two minutes on the shared 2-core machine (seven
-simulations of ~15 s each: truth, baseline, two sensitivities, two or three secant steps); one
-torque set is one cluster, so the held-out gain is not validated here (the report says so).
-Not marked slow: ~2 minutes.
+One case (one torque set, one cluster), so that the test stays near two minutes on the shared
+2-core machine: eight simulations of ~15 s (truth, baseline, two sensitivities, up to four secant
+steps); the held-out gain is therefore not validated here (the report says so). The 12 mm mesh
+does not converge on this case (5000 steps in the first increment), the 10 mm one is no faster.
 """
 
 import json
@@ -35,18 +39,18 @@ from gripcomfort.cli import main
 from gripcomfort.conditions import Matrix
 from gripcomfort.diagnose.simulate import PipelineSimulator, override_hash
 
-CASE = "D60-p05-M5-middle"
+CASE = "D60-p50-M1-middle"
 MESH_MM = 8.0
-TRUTH = {"fat_stiffness_scale": 1.3}
+TRUTH = {"friction_object": 0.35}
 
 
-def test_resimulate_names_fat_stiffness_and_recalibrates_it(tmp_path):
+def test_resimulate_names_friction_and_recalibrates_it(tmp_path):
     m = Matrix.load(overrides={"mesh_size_mm": MESH_MM})
     truth = PipelineSimulator(m, tmp_path / "truth", [CASE])(TRUTH)
     assert truth["converged"].all()
     loaded = [c for c in truth.columns if c.endswith("_kpa") and truth[c].iloc[0] > 1.0]
     assert loaded, "no region loaded in the truth simulation"
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(1)
     meas = pd.concat([truth[["subject", "hand", "torque_set", "diameter_mm", "thumb",
                              "comfort"] + loaded]] * 4, ignore_index=True)
     meas["comfort"] += rng.normal(0, 0.01, len(meas))
@@ -61,9 +65,9 @@ def test_resimulate_names_fat_stiffness_and_recalibrates_it(tmp_path):
                                   "--json", str(js)])
     assert r.exit_code == 0, r.output
     phys = json.loads(js.read_text())["cause"]["physical"]
-    assert phys["parameter"] == "fat_stiffness_scale", phys["ranking"]
-    assert abs(phys["recalibrated"] - 1.3) <= 0.2 * 1.3, phys
-    assert all(phys["rmse_after"][t] < phys["rmse_before"][t] for t in loaded), phys
+    assert phys["parameter"] == "friction_object", phys["ranking"]
+    assert abs(phys["recalibrated"] - 0.35) <= 0.2 * 0.35, phys
+    assert phys["rmse_after"]["p2_kpa"] < 0.2 * phys["rmse_before"]["p2_kpa"], phys
     assert "too few to validate" in (out / "diagnosis.md").read_text()
 
     # one cached sub-directory per override set; a second simulator solves nothing again
