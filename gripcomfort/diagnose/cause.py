@@ -7,7 +7,8 @@
     the grasp pipeline (`gripcomfort run --set key=value`) or a cheap analytic model. One
     sensitivity simulation per candidate gives the change of every target on every trial per
     unit of the parameter; the candidate whose linearised effect best matches the residual
-    pattern (least squares over all targets, each scaled by its residual SD) is named, with the
+    pattern (least squares over all targets; comfort in its residual SD, pressures in one common
+    kPa scale: `target_scales`) is named, with the
     share of the residual variance it explains; a parameter × covariate version (the parameter
     changing linearly with e.g. diameter) is preferred only when its extra term is significant
     (Bonferroni over the pairs tried). The named parameter is then recalibrated by a bounded 1-D
@@ -39,8 +40,9 @@ class Candidate:
     description: str
 
 
-# The model parameters of issue 6. The first four are `gripcomfort.conditions.PARAMETERS` today;
-# the others are the names we ask the grasp pipeline to accept as `--set` overrides.
+# The model parameters of issue 6, every one a `gripcomfort.conditions.PARAMETERS` entry (a `--set`
+# override) with the same default, except torque_magnification_per_mm: its parameter default is
+# None (the matrix's per-diameter torque_scale), of which 0.05 is the bundled matrix's value.
 CANDIDATES = {c.name: c for c in (
     Candidate("friction_object", 0.6, 0.1, 1.2, "skin–object Coulomb friction"),
     Candidate("fat_stiffness_scale", 1.0, 0.25, 4.0, "scale of the fat's Ogden moduli"),
@@ -164,6 +166,20 @@ class PhysicalCause:
                 "simulations": self.evaluations}
 
 
+def target_scales(res, targets):
+    """The unit each target's residual is measured in when they are fitted together.
+
+    Comfort: its residual SD. Pressures: one common scale, the root-mean-square of the
+    pressure targets' residual SDs, so that every kPa weighs the same in every region (a
+    region's own SD, estimated from a few trials, would weight the regions at random, and would
+    blow a region with nothing but noise up to the weight of one with the whole effect).
+    """
+    sd = {t: float(np.nanstd(res.residual(t))) for t in targets}
+    kpa = [sd[t] for t in targets if t != "comfort" and np.isfinite(sd[t])]
+    common = float(np.sqrt(np.mean(np.square(kpa)))) if kpa else 1.0
+    return {t: (sd[t] if t == "comfort" else common) or 1.0 for t in targets}
+
+
 def _stack(res, targets, scale, column="res"):
     return np.concatenate([res.frame[f"{column}:{t}"].to_numpy(float) / scale[t] for t in targets])
 
@@ -175,7 +191,7 @@ def _ols(y, X):
 
 
 def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",), alpha=0.05,
-                   max_evals=14):
+                   max_evals=14, search="brent", grid_points=9):
     """Name the model parameter whose effect matches the residuals, and recalibrate it.
 
     Parameters
@@ -184,17 +200,28 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
     simulate : callable(dict of overrides) -> simulated DataFrame (key columns + targets).
     candidates : iterable of candidate names (keys of CANDIDATES) or Candidate objects.
     covariates : numeric columns tried as parameter × covariate.
+    search : "brent" (bounded scalar minimisation, up to `max_evals` simulations; for cheap
+        simulators) or "secant" (Gauss–Newton steps with the Jacobian from the last two
+        simulations, starting from the sensitivity run: 2–4 simulations when the response is
+        near-linear; for the finite-element pipeline, where one simulation costs minutes).
+    grid_points : evenly spaced parameter values simulated for the held-out gain, on top of
+        every value the search simulated (0: the search's values only).
     """
     cands = [c if isinstance(c, Candidate) else CANDIDATES[c] for c in candidates]
     evals = 1
     base = errors.join(measured, simulate({}))
     targets, keys = base.targets, base.keys
-    scale = {t: float(np.nanstd(base.residual(t))) or 1.0 for t in targets}
+    scale = target_scales(base, targets)
     want = pd.MultiIndex.from_frame(base.frame[keys])
+
+    seen = {}
 
     def run(overrides):
         """Simulated targets (scaled, stacked over targets) on the measured trials' rows."""
         nonlocal evals
+        key = tuple(sorted(overrides.items()))
+        if key in seen:
+            return seen[key]
         evals += 1
         sim = simulate(overrides)
         got = pd.MultiIndex.from_frame(pd.DataFrame(
@@ -202,27 +229,33 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
         idx = got.get_indexer(want)
         if (idx < 0).any():
             raise ValueError(f"simulate({overrides}) lost cases that the measured data need")
-        return np.concatenate([sim[t].to_numpy(float)[idx] / scale[t] for t in targets])
+        seen[key] = np.concatenate([sim[t].to_numpy(float)[idx] / scale[t] for t in targets])
+        return seen[key]
 
     sim0 = _stack(base, targets, scale, "sim")
     r = _stack(base, targets, scale)
     meas = r + sim0
-    ok = np.isfinite(r)
-    sst = float(((r[ok] - r[ok].mean()) ** 2).sum())
-    n = int(ok.sum())
     sens, ranking, fits = {}, [], {}
     for c in cands:
         h = 0.1 * (c.high - c.low)
         step = c.default + h if c.default + h <= c.high else c.default - h
-        dsim = (run({c.name: step}) - sim0) / (step - c.default)
-        sens[c.name] = dsim
+        sens[c.name] = (run({c.name: step}) - sim0) / (step - c.default)
+    # trials every sensitivity run simulated (a case that failed to converge is NaN): the
+    # candidates are compared on the same rows
+    ok = np.isfinite(r) & np.all([np.isfinite(v) for v in sens.values()], axis=0)
+    if not ok.any():
+        raise ValueError("no measured trial has a simulated value in every sensitivity run")
+    sst = float(((r[ok] - r[ok].mean()) ** 2).sum())
+    n = int(ok.sum())
+    for c in cands:
+        dsim = sens[c.name]
         X = np.column_stack([np.ones(n), dsim[ok]])
         beta, ssr = _ols(r[ok], X)
         share = 1.0 - ssr / sst
         fits[(c.name, None)] = (share, beta, ssr, X)
         ranking.append((c.name, share))
         for z in covariates:
-            if z not in base.frame:
+            if z not in base.frame or base.frame[z].nunique() < 2:   # one level: no slope
                 continue
             zc = np.tile(base.frame[z].to_numpy(float), len(targets))[ok]
             zc = zc - np.nanmean(zc)
@@ -257,13 +290,20 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
     if chosen[1] is None:
         def loss(theta):
             return float(np.nansum((meas - run({cand.name: float(theta)})) ** 2))
-        opt = optimize.minimize_scalar(loss, bounds=(cand.low, cand.high), method="bounded",
-                                       options={"xatol": 1e-3 * (cand.high - cand.low),
-                                                "maxiter": max_evals})
-        recal = float(opt.x)
+        xatol = 1e-3 * (cand.high - cand.low)
+        if search == "secant":
+            recal = _secant(cand, lambda v: run({cand.name: float(v)}), meas, sim0,
+                            sens[cand.name], max_evals, xatol)
+        else:
+            opt = optimize.minimize_scalar(loss, bounds=(cand.low, cand.high), method="bounded",
+                                           options={"xatol": xatol, "maxiter": max_evals})
+            recal = float(opt.x)
         after = rmse(run({cand.name: recal}))
-        values = np.unique(np.append(np.linspace(cand.low, cand.high, 9), [recal, cand.default]))
-        sims = np.stack([run({cand.name: float(v)}) for v in values])
+        tried = [dict(k)[cand.name] for k in seen if len(k) == 1 and k[0][0] == cand.name]
+        extra = np.linspace(cand.low, cand.high, grid_points) if grid_points else []
+        values = np.unique(np.concatenate([extra, tried, [recal, cand.default]]).astype(float))
+        sims = np.stack([sim0 if v == cand.default else run({cand.name: float(v)})
+                         for v in values])
         grid = (values, sims, r, scale, targets, base)
     else:
         # the parameter as a function of the covariate, re-simulated at each of its values
@@ -285,6 +325,33 @@ def physical_cause(measured, simulate, candidates, *, covariates=("diameter_mm",
                          before, after, evals, grid)
 
 
+def _secant(cand, run, meas, sim0, slope0, max_evals, xatol):
+    """Least-squares fit of one parameter by Gauss–Newton steps with a secant Jacobian.
+
+    Starts from the default (sim0) and its sensitivity `slope0` (d sim / d θ, from the
+    sensitivity run); each step θ' = θ + J·(meas − sim(θ)) / J·J is clipped to the candidate's
+    bounds and simulated, and J is re-estimated from the last two simulations. Returns the
+    simulated value of least squared error.
+    """
+    ok = np.isfinite(meas) & np.isfinite(sim0)
+    pts = [(cand.default, sim0)]
+    theta, s, J = cand.default, sim0, slope0
+    for _ in range(max(1, max_evals)):
+        jj = float(np.dot(J[ok], J[ok]))
+        if not jj > 0:
+            break
+        new = float(np.clip(theta + np.dot(J[ok], (meas - s)[ok]) / jj, cand.low, cand.high))
+        if abs(new - theta) < xatol:
+            break
+        s_new = run(new)
+        ok = ok & np.isfinite(s_new)
+        J = (s_new - s) / (new - theta)
+        theta, s = new, s_new
+        pts.append((theta, s))
+    sse = [float(np.sum((meas - v)[ok] ** 2)) for _, v in pts]
+    return float(pts[int(np.argmin(sse))][0])
+
+
 def physical_gain(cause, weights=None):
     """Leave-one-subject-out gain of the recalibrated parameter (target-scaled RMSE, all targets).
 
@@ -304,7 +371,7 @@ def physical_gain(cause, weights=None):
     w = (fine - values[idx]) / (values[idx + 1] - values[idx])
     sim_f = sims[idx] * (1 - w)[:, None] + sims[idx + 1] * w[:, None]
     clusters = np.tile(base.clusters, len(targets))
-    ok = np.isfinite(meas)
+    ok = np.isfinite(meas) & np.isfinite(sims).all(axis=0)
     name, parts = folds(base)
     labels = np.unique(base.clusters)
     G = len(labels)
@@ -324,7 +391,7 @@ def physical_gain(cause, weights=None):
     W = errors.bootstrap_weights(G) if weights is None else weights
     rel = 1.0 - np.sqrt((W @ sse_a) / (W @ sse_b))
     ci = tuple(float(v) for v in np.nanpercentile(rel, [2.5, 97.5]))
-    return Gain("all targets (each scaled by its residual SD)", name, before, after,
+    return Gain("all targets (scaled: cause.target_scales)", name, before, after,
                 1.0 - after / before, ci, len(parts), len(parts), len(parts))
 
 

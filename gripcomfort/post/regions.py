@@ -10,11 +10,18 @@ contributes to both regions. Per region:
 - ``mean_kpa``: force / contact area, the mean over the loaded area (what a pressure-sensor
   sheet's loaded cells average to);
 - ``peak_kpa``: the largest nodal pressure among the region's nodes.
+
+A pressure-sensor sheet does not see nodal pressures: each cell reports the mean over its
+area. With ``averaging_mm`` = ρ > 0 every nodal pressure is first replaced by the mean of the
+(linearly interpolated) pressure field over the skin within a straight distance ρ of the node,
+on the triangles that face the same way (so that the far side of a finger does not count;
+`sensor_average`), and the region statistics are taken of these sensor pressures (force =
+sensor pressure × tributary area). A uniform pressure is left as it is; 0 = off.
 """
 
 import numpy as np
 
-from gripcomfort.units import gpa_to_kpa, kn_to_n
+from gripcomfort.units import gpa_to_kpa, kn_to_n, kpa_to_gpa
 
 N_REGIONS = 23
 COMFORT_REGIONS = (5, 8, 9, 18, 23)
@@ -26,8 +33,77 @@ def triangle_areas(node_x, tris):
     return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
 
 
+def node_normals(node_x, tris):
+    """Area-weighted unit normals (n, 3) of the nodes of triangles `tris` (zero elsewhere)."""
+    a, b, c = (node_x[tris[:, k]] for k in range(3))
+    fn = np.cross(b - a, c - a)                                     # 2 × area × unit normal
+    out = np.zeros_like(node_x, dtype=float)
+    for k in range(3):
+        np.add.at(out, tris[:, k], fn)
+    norm = np.linalg.norm(out, axis=1)
+    return np.divide(out, norm[:, None], out=np.zeros_like(out), where=norm[:, None] > 0)
+
+
+MAX_SUBDIVISION = 12     # sub-triangles per edge when sampling the skin for sensor averaging
+
+
+def _subtriangle_points(k):
+    """Barycentric (u, v) of the centroids of the k² equal sub-triangles of a triangle."""
+    up = [((i + 1 / 3) / k, (j + 1 / 3) / k) for i in range(k) for j in range(k - i)]
+    down = [((i + 2 / 3) / k, (j + 2 / 3) / k) for i in range(k - 1) for j in range(k - 1 - i)]
+    return np.array(up + down)
+
+
+def sensor_average(node_x, node_p_kpa, node_area, tris, radius_mm):
+    """Pressure averaged over the skin within `radius_mm` of each skin node (a sensor cell).
+
+    The pressure field is the nodal pressure interpolated linearly over each skin triangle; it is
+    sampled at the centroids of k² equal sub-triangles per triangle (k so that a sub-triangle
+    is at most half the radius across, at most MAX_SUBDIVISION), each sample weighted by its
+    area. p̄_i = Σ w_q p(q) / Σ w_q over the samples q with |q − x_i| <= radius on triangles
+    facing the node's way (triangle normal · n_i > 0: not the far side of a finger). The disc
+    mean of a constant is the constant, and of a linear field on a flat mesh point-symmetric
+    about the node (a regular grid) the node's own value. Nodes off the skin, or with no sample
+    within the radius, keep their pressure.
+    """
+    from scipy.spatial import cKDTree
+
+    p = np.asarray(node_p_kpa, float)
+    out = p.copy()
+    if radius_mm <= 0 or len(tris) == 0:
+        return out
+    tris = np.asarray(tris, np.int64)
+    a, b, c = (node_x[tris[:, j]] for j in range(3))
+    edge = max(np.linalg.norm(b - a, axis=1).max(), np.linalg.norm(c - b, axis=1).max(),
+               np.linalg.norm(a - c, axis=1).max())
+    k = int(min(MAX_SUBDIVISION, max(1, np.ceil(2.0 * edge / radius_mm))))
+    uv = _subtriangle_points(k)                                        # (k², 2)
+    u, v = uv[:, 0][None, :, None], uv[:, 1][None, :, None]
+    pts = (a[:, None] + u * (b - a)[:, None] + v * (c - a)[:, None]).reshape(-1, 3)
+    pa, pb, pc = (p[tris[:, j]][:, None] for j in range(3))
+    pq = (pa * (1 - uv[:, 0] - uv[:, 1]) + pb * uv[:, 0] + pc * uv[:, 1]).ravel()
+    area = triangle_areas(node_x, tris)
+    wq = np.repeat(area / len(uv), len(uv))
+    tri_n = np.cross(b - a, c - a)
+    tri_n /= np.maximum(np.linalg.norm(tri_n, axis=1), 1e-300)[:, None]
+    tri_of = np.repeat(np.arange(len(tris)), len(uv))
+
+    skin = np.flatnonzero(node_area > 0)
+    near = cKDTree(node_x[skin]).sparse_distance_matrix(cKDTree(pts), radius_mm,
+                                                        output_type="coo_matrix")
+    rows, cols = near.row, near.col
+    n_node = node_normals(node_x, tris)[skin]
+    facing = np.einsum("ij,ij->i", n_node[rows], tri_n[tri_of[cols]]) > 0
+    rows, cols = rows[facing], cols[facing]
+    wsum = np.bincount(rows, wq[cols], minlength=len(skin))
+    psum = np.bincount(rows, wq[cols] * pq[cols], minlength=len(skin))
+    has = wsum > 0
+    out[skin[has]] = psum[has] / wsum[has]
+    return out
+
+
 def region_pressures(node_x, node_normal_force, tris, tri_region, *, threshold_kpa=0.5,
-                     n_regions=N_REGIONS):
+                     n_regions=N_REGIONS, averaging_mm=0.0):
     """Pressure statistics per region.
 
     Parameters
@@ -37,6 +113,7 @@ def region_pressures(node_x, node_normal_force, tris, tri_region, *, threshold_k
     tris : (m, 3) int — skin triangles (node indices).
     tri_region : (m,) int — region of each triangle, 1..n_regions, 0 for none.
     threshold_kpa : nodes with a pressure at or below this are not "loaded".
+    averaging_mm : radius of the sensor cell (see the module docstring); 0 = nodal pressures.
 
     Returns
     -------
@@ -51,6 +128,9 @@ def region_pressures(node_x, node_normal_force, tris, tri_region, *, threshold_k
     node_area = np.bincount(tris.ravel(), np.repeat(third, 3), minlength=len(node_x))
     with np.errstate(divide="ignore", invalid="ignore"):
         node_p_kpa = np.where(node_area > 0, gpa_to_kpa(force / node_area), 0.0)
+    if averaging_mm > 0:
+        node_p_kpa = sensor_average(node_x, node_p_kpa, node_area, tris, averaging_mm)
+        force = np.where(node_area > 0, kpa_to_gpa(node_p_kpa) * node_area, force)
     loaded = node_p_kpa > threshold_kpa
 
     corner_node = tris.ravel()

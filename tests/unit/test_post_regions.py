@@ -55,3 +55,34 @@ def test_loaded_area_mean_ignores_unloaded_nodes():
     assert out[5]["mean_kpa"] == pytest.approx(100.0, rel=1e-12)
     assert out[5]["contact_area_mm2"] == pytest.approx(node_area[patch].sum(), rel=1e-12)
     assert out[8]["force_n"] == 0.0
+
+
+def _areas(node_x, tris):
+    from gripcomfort.post.regions import triangle_areas
+    third = triangle_areas(node_x, tris) / 3
+    return np.bincount(tris.ravel(), np.repeat(third, 3), minlength=len(node_x))
+
+
+def test_sensor_averaging_off_is_the_nodal_result():
+    node_x, tris, region = grid()
+    rng = np.random.default_rng(1)
+    force = rng.uniform(0, 80e-6, len(node_x)) * _areas(node_x, tris)
+    assert region_pressures(node_x, force, tris, region, averaging_mm=0.0) == \
+        region_pressures(node_x, force, tris, region)
+
+
+def test_sensor_averaging_spreads_a_peak_over_the_cell():
+    node_x, tris, region = grid(n=20, h=1.0)
+    area = _areas(node_x, tris)
+    force = np.zeros(len(node_x))
+    spot = np.argmin(np.linalg.norm(node_x - [5.0, 10.0, 0.0], axis=1))   # inside region 5
+    force[spot] = 200e-6 * area[spot]                                       # 200 kPa on one node
+    raw = region_pressures(node_x, force, tris, region)
+    avg = region_pressures(node_x, force, tris, region, averaging_mm=2.0)
+    # the interpolated field is a hat of integral 200 kPa x 1 mm2 lying wholly inside the 2 mm
+    # disc around the spot: the cell there reads 200 / (pi 2^2) kPa (sampling of the disc: 2%)
+    assert raw[5]["peak_kpa"] == pytest.approx(200.0)
+    assert avg[5]["peak_kpa"] == pytest.approx(200.0 / (np.pi * 4.0), rel=0.02)
+    assert avg[5]["contact_area_mm2"] > 4 * raw[5]["contact_area_mm2"]
+    assert avg[5]["mean_kpa"] < raw[5]["mean_kpa"] / 4
+    assert avg[8]["force_n"] == 0.0                                         # 5 mm away: none

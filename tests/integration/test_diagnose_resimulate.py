@@ -1,0 +1,91 @@
+"""`gripcomfort diagnose --matrix --resimulate` through the finite-element grasp pipeline.
+
+Problem (issue 6): measured data made by the simulator itself — case D60-p50-M1-middle of the
+bundled matrix on the 8 mm mesh with friction_object = 0.35 instead of 0.6, four trials with
+0.5 kPa pressure and 0.01 comfort noise — are diagnosed with the candidates friction_object and
+fat_stiffness_scale. Expected: the physical cause names friction_object and the secant
+recalibration lands within 20 % of 0.35; every simulation sits in its own cached sub-directory,
+a second run solves nothing, and sensor averaging re-posts without solving.
+
+What friction does in today's grasp (issue 8: the hand does not wrap the cylinder), measured on
+the 8 mm mesh at friction 0.35 / 0.6 / 0.71 / 0.85:
+- p50 hand, D60-p50-M1-middle (palm loaded: regions 2, 15-18, 21): p2 66.7 / 61.3 / 59.4 / 56.9
+  kPa, dp2/dmu = -20 kPa per unit friction, smooth (66.5 - 69.5 between 0.27 and 0.36); p15
+  17.6 / 17.2 / 17.1, p21 8.8 / 9.9 / 9.8, p16 17.5 / 18.6 / 18.5, p17 16.7 / 16.2 / 16.1,
+  p18 16.1 / 15.9 / 15.9: under 1.1 kPa, and flat above 0.6 (a one-sided sensitivity step from
+  0.6 to 0.71 sees only part of the pattern). Fat stiffness 1.375 instead of 1: p2 80.3, p18
+  13.3: a pattern also led by p2, so the two candidates are told apart by the small palm
+  regions only: friction explained 84-88 % of the residual variance, fat stiffness 76-82 %,
+  in three noise seeds.
+- p5 hand, D60-p05-M3/M5-middle (thumb pads and index tip loaded): p1 of M3 19.4 / 52.1 / 47.9
+  / 38.7 kPa, not monotonic (the thumb tip changes contact state below 0.6), of M5 58.4 / 39.9
+  / 32.6 / 24.4; p2 81.8 / 74.9 / 72.8 / 69.3 and 78.1 / 70.6 / 68.5 / 66.0. There friction
+  0.35 was taken for fat stiffness (which names and recalibrates itself cleanly there: truth 1.3
+  -> 1.306), so the test uses the p50 case.
+
+One case (one torque set, one cluster), so that the test stays near two minutes on the shared
+2-core machine: eight simulations of ~15 s (truth, baseline, two sensitivities, up to four secant
+steps); the held-out gain is therefore not validated here (the report says so). The 12 mm mesh
+does not converge on this case (5000 steps in the first increment), the 10 mm one is no faster.
+"""
+
+import json
+
+import numpy as np
+import pandas as pd
+from click.testing import CliRunner
+
+from gripcomfort.cli import main
+from gripcomfort.conditions import Matrix
+from gripcomfort.diagnose.simulate import PipelineSimulator, override_hash
+
+CASE = "D60-p50-M1-middle"
+MESH_MM = 8.0
+TRUTH = {"friction_object": 0.35}
+
+
+def test_resimulate_names_friction_and_recalibrates_it(tmp_path):
+    m = Matrix.load(overrides={"mesh_size_mm": MESH_MM})
+    truth = PipelineSimulator(m, tmp_path / "truth", [CASE])(TRUTH)
+    assert truth["converged"].all()
+    loaded = [c for c in truth.columns if c.endswith("_kpa") and truth[c].iloc[0] > 1.0]
+    assert loaded, "no region loaded in the truth simulation"
+    rng = np.random.default_rng(1)
+    meas = pd.concat([truth[["subject", "hand", "torque_set", "diameter_mm", "thumb",
+                             "comfort"] + loaded]] * 4, ignore_index=True)
+    meas["comfort"] += rng.normal(0, 0.01, len(meas))
+    for c in loaded:
+        meas[c] += rng.normal(0, 0.5, len(meas))
+    meas.to_csv(tmp_path / "measured.csv", index=False)
+
+    out, js = tmp_path / "out", tmp_path / "d.json"
+    r = CliRunner().invoke(main, ["diagnose", str(tmp_path / "measured.csv"), "--matrix",
+                                  "--mesh-size", str(MESH_MM), "--resimulate", "--candidates",
+                                  "friction_object,fat_stiffness_scale", "--out", str(out),
+                                  "--json", str(js)])
+    assert r.exit_code == 0, r.output
+    phys = json.loads(js.read_text())["cause"]["physical"]
+    assert phys["parameter"] == "friction_object", phys["ranking"]
+    assert abs(phys["recalibrated"] - 0.35) <= 0.2 * 0.35, phys
+    assert phys["rmse_after"]["p2_kpa"] < 0.2 * phys["rmse_before"]["p2_kpa"], phys
+    assert "too few to validate" in (out / "diagnosis.md").read_text()
+
+    # one cached sub-directory per override set; a second simulator solves nothing again
+    cache = out / "simulations"
+    dirs = {p.parent.name for p in cache.glob("*/dataset.csv")}
+    assert {"baseline", override_hash({"friction_object": 0.71}),
+            override_hash({"fat_stiffness_scale": 1.375})} <= dirs
+    said = []
+    again = PipelineSimulator(m, cache, [CASE], progress=said.append)({})
+    assert "1 cases: 1 already solved, 0 to solve" in said
+    base = pd.read_csv(cache / "baseline" / "dataset.csv")
+    np.testing.assert_array_equal(again[loaded].to_numpy(), base[loaded].to_numpy())
+
+    # sensor averaging is post-processing: the baseline's solved case is re-posted, not re-solved
+    said.clear()
+    sim = PipelineSimulator(m, cache, [CASE], progress=said.append)
+    avg = sim({"sensor_averaging_mm": 4.0})
+    assert "1 cases: 1 already solved, 0 to solve" in said
+    assert (sim.directory({"sensor_averaging_mm": 4.0}) / "dataset.csv").is_file()
+    peak = max(loaded, key=lambda c: base[c].iloc[0])
+    assert avg[peak].iloc[0] < base[peak].iloc[0]       # a 4 mm cell flattens the peak region
