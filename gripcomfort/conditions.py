@@ -44,9 +44,7 @@ PARAMETERS = {
     # matrix's 2.0/1.5/1.0 at 40/50/60 mm is m = 0.05).
     "torque_magnification_per_mm": None,
     # Radius of the pressure sensor's cell: nodal pressure is averaged over a disc of this radius
-    # on the skin before the region means (gripcomfort.post.regions); 0 = off. Honoured by
-    # `diagnose --resimulate` (diagnose/simulate.py re-posts); pipeline.post_case does not pass
-    # it to region_pressures yet.
+    # on the skin before the region means (gripcomfort.post.regions); 0 = off.
     "sensor_averaging_mm": 0.0,
 }
 MAGNIFICATION_FROM_MM = 60.0   # torque_sets.toml estimate_diameter_mm

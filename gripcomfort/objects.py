@@ -418,10 +418,12 @@ def seat_cylinder(obj, skin_x, gap_mm=0.5):
 # the palm sets it (2.2 mm). But the solved grasp hardly differs (D60-p50-M1-middle at the
 # estimated torques, merged solver: both converge in ~15 s, MCPs 13-15 deg, no distal pad
 # touches, the thumb stays at its rest angles with its proximal phalanx on the cylinder), so the
-# default stays 10 deg. grasp_offset 0.3 (was 0.15): in the pre-grasp posture the fingers then
-# curl round the handle with MCPs 33-57 deg and PIPs 45-80 (at 0.15 the palm skin at the index
-# MCP meets the handle at 5-12 deg of flexion, and the index touches with its tip).
-PLACEMENT = {"incline_deg": 10.0, "grasp_offset": 0.3, "seat_gap_mm": 0.5}
+# default stays 10 deg. The pre-grasp posture (seat_on_palm) puts the handle further proximal,
+# grasp_offset 0.3: the fingers then curl round it with MCPs 33-57 deg and PIPs 45-80 (at 0.15 the
+# palm skin at the index MCP meets the handle at 5-12 deg of flexion, and the index touches with
+# its tip).
+PLACEMENT = {"incline_deg": 10.0, "grasp_offset": 0.15, "seat_gap_mm": 0.5}
+PREGRASP_OFFSET = 0.3
 
 
 def place_for_grasp(obj, hand, diameter_mm, spec=None, seat_on_palm=False):
@@ -433,7 +435,7 @@ def place_for_grasp(obj, hand, diameter_mm, spec=None, seat_on_palm=False):
     pre-grasp posture lifts round the handle). `spec` (a matrix [object] table) may override
     any key of `PLACEMENT`.
     """
-    p = dict(PLACEMENT)
+    p = dict(PLACEMENT, grasp_offset=PREGRASP_OFFSET if seat_on_palm else PLACEMENT["grasp_offset"])
     p.update({k: float(v) for k, v in (spec or {}).items() if k in PLACEMENT})
     where = palm_contact(hand)
     where["x_contact"] = grasp_x(hand, diameter_mm, p["grasp_offset"])

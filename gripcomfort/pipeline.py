@@ -122,6 +122,7 @@ def case_payload(cond, files, dynamic=False):
             "row": {**cond.keys(), "hand_length_mm": (TABLE1[cond.hand].hand_length
                                                       if cond.hand in TABLE1 else None),
                     "mesh_size_mm": cond.mesh_size_mm,
+                    "sensor_averaging_mm": float(cond.parameters["sensor_averaging_mm"]),
                     "overrides": json.dumps(cond.overrides, sort_keys=True)}}
 
 
@@ -159,7 +160,7 @@ def solve_payload(payload):
                        steps=summary["steps"], wall_s=summary["wall_s"],
                        ke_ratio=summary["ke_ratio"], residual=summary["residual"],
                        max_penetration_mm=summary.get("max_penetration_mm"))
-            post = post_case(files)
+            post = post_case(files, payload["row"]["sensor_averaging_mm"])
             row.update(post)
             if any(post[f"p{r}_area_mm2"] for r in REGIONS) or _has_regions(files):
                 row.update(_sanity_columns(files, payload["row"]))
@@ -208,8 +209,9 @@ def run_case(cond, files, dynamic=False):
     return land(files, solve_payload(case_payload(cond, files, dynamic)))
 
 
-def post_case(files):
-    """Region pressures of a solved case from its result.npz and the deck's REGION surfaces."""
+def post_case(files, averaging_mm=0.0):
+    """Region pressures of a solved case from its result.npz and the deck's REGION surfaces,
+    nodal pressure averaged over a sensor cell of radius `averaging_mm` first (0: none)."""
     from gripcomfort.deck import read
     from gripcomfort.post.regions import deck_region_triangles, region_pressures
 
@@ -219,7 +221,7 @@ def post_case(files):
     tris, tri_region = deck_region_triangles(deck, index)
     force = (res["node_contact_force"] if "node_contact_force" in res.files
              else np.zeros(len(res["node_x"])))           # a deck without contact
-    stats = region_pressures(res["node_x"], force, tris, tri_region)
+    stats = region_pressures(res["node_x"], force, tris, tri_region, averaging_mm=averaging_mm)
     row = {f"p{r}_kpa": stats[r]["mean_kpa"] for r in REGIONS}
     row.update({f"p{r}_peak_kpa": stats[r]["peak_kpa"] for r in REGIONS})
     row.update({f"p{r}_area_mm2": stats[r]["contact_area_mm2"] for r in REGIONS})
@@ -285,7 +287,7 @@ def post_results(out_dir, progress=print):
         starter = d / f"{row['case']}_0000.rad"
         if row.get("converged") and (d / "result.npz").is_file():
             files = CaseFiles(row["case"], d, starter, d / f"{row['case']}_0001.rad", starter)
-            row.update(post_case(files))
+            row.update(post_case(files, float(row.get("sensor_averaging_mm") or 0.0)))
             write_json(row_path, row)
         rows.append(row)
     if not rows:

@@ -15,9 +15,11 @@ One posture per hand and diameter; the thumb starts between index and middle and
 turn it to the case's position, as in the paper.
 
 Opt-in (`--set start_posture=pregrasp`; the default stays "flat") because it is not yet robust.
-Measured at 8 mm: D60-p50-M1-middle converges with all five distal pads touching (flat: none),
-but the thumb ends over the index, penetration is 0.83 mm and the index pad's force sits on one
-node; re-posing the p95 hand round the 40 mm handle crushes 71 fat elements and is refused.
+Measured at 8 mm: D60-p50-M1-middle converges in 8300 steps with all five distal pads touching
+(flat: none), penetration 0.31 mm and peak 262 kPa, but the thumb ends radial; every p50 case
+tried converges. The re-posed p5 and p95 hands do not converge within the step budget (D50-p05:
+65,210 steps with 4x the budget; D60-p95 stalls at residual 6e-3): re-posing leaves 30-100 sliver
+elements (volume ratio < 5 %) in their flexion folds, which make the relaxation slow.
 
 The re-posing is linear blend skinning (bone nodes rigid, fat and skin blended by distance to
 the bones), then an untangling (Escobar et al. 2003) of the few fat elements it would invert.
@@ -43,7 +45,8 @@ THUMB_GRID_Y = tuple(np.arange(0.0, 40.1, 10.0))
 THUMB_GRID_Z = tuple(np.arange(-20.0, 30.1, 10.0))
 # Flexion caps of the search (deg): short of the anatomical limits, where a real grip stops.
 CAPS = {"mcp": 70.0, "pip": 80.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
-MIN_VOLUME_RATIO = 0.01  # a re-posed fat element keeps at least this share of its rest volume
+MIN_VOLUME_RATIO = 0.01  # the untangling aims at this share of each element's rest volume
+DROP_RATIO = 0.001     # an element left below this share is dropped (it becomes the reference)
 POSE_STEPS = 2         # re-posing increments
 RINGS = 4              # element rings round the distorted ones that the untangling moves
 # A pose that crushes more is retried with its (finger, thumb) angles scaled (the thumb keeps its
@@ -194,9 +197,14 @@ def _repose(model, w, angles):
     # What still is crushed lies in a flexion fold, where real fat and skin fold away: those
     # elements are dropped (a handful; more means the pose is wrong).
     ratio = tet_volumes(x, model.fat_tets) / tet_volumes(model.node_x, model.fat_tets)
-    keep = ratio >= MIN_VOLUME_RATIO
-    if (~keep).sum() > MAX_DROPPED * len(keep):
-        raise ValueError(f"re-posing crushes {(~keep).sum()} of {len(keep)} fat elements")
+    keep = ratio >= DROP_RATIO
+    # a node left with fewer than two solids would hang on the membrane skin alone
+    count = np.bincount(model.fat_tets[keep].ravel(), minlength=len(x))
+    count += np.bincount(model.bone_tets.ravel(), minlength=len(x))
+    weak = np.flatnonzero((count < 2) & np.isin(np.arange(len(x)), model.fat_tets[~keep]))
+    if (~keep).sum() > MAX_DROPPED * len(keep) or len(weak):
+        raise ValueError(f"re-posing crushes {(~keep).sum()} of {len(keep)} fat elements"
+                         + (f" and leaves {len(weak)} node(s) without a solid" if len(weak) else ""))
     return x, keep
 
 

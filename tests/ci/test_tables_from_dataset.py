@@ -4,7 +4,7 @@ Runs only when GRIPCOMFORT_CI_RESULTS names a finished `run` output directory (.
 after solving the 60-case matrix); skipped otherwise. Problem: per diameter, the least-squares
 fit of comfort on the dummies x_p5, x_p50, x_radial, x_index, x_index_middle and a constant
 (numpy lstsq, independent of statsmodels) over the usable rows of dataset.csv. Exact answer:
-stats/stats.json's a1-a5, b and R² equal it to 1e-8.
+stats/stats.json's a1-a5, b and R² equal it to 1e-8 (a level with no usable case: null).
 """
 
 import json
@@ -39,11 +39,14 @@ def test_table7_and_r2_refit_with_lstsq(run):
     assert stats["table7"], "no Table 7 written"
     for key, coef in stats["table7"].items():
         rows = df[df["diameter_mm"] == float(key[1:])]
-        X = np.column_stack([(rows[col] == level).to_numpy(float)
-                             for col, level in DUMMIES.values()] + [np.ones(len(rows))])
+        cols = {name: (rows[col] == level).to_numpy(float) for name, (col, level) in DUMMIES.items()}
+        for name in [n for n, c in cols.items() if not c.any()]:   # level without a usable case
+            assert coef[name] is None, (key, name)
+            del cols[name]
+        X = np.column_stack(list(cols.values()) + [np.ones(len(rows))])
         y = rows["comfort"].to_numpy(float)
         beta, *_ = np.linalg.lstsq(X, y, rcond=None)
-        for name, b in zip(list(DUMMIES) + ["b"], beta):
+        for name, b in zip(list(cols) + ["b"], beta):
             assert coef[name] == pytest.approx(b, abs=1e-8), (key, name)
         r2 = 1.0 - np.sum((y - X @ beta) ** 2) / np.sum((y - y.mean()) ** 2)
         assert stats["table8"][key]["r2"] == pytest.approx(r2, abs=1e-8), key

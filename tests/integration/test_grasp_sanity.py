@@ -7,13 +7,12 @@ finger's distal phalanx touches the cylinder, the thumb ends over the middle fin
 penetration < 10 % of the mesh size, final ke/ie < 1e-4, loaded-area region means of tens of
 kPa and peaks below 300 kPa (`gripcomfort.post.sanity`).
 
-~30 s with the grasp-speed solver (not marked slow). Known to fail today (xfail, strict: a pass is reported as a failure so the mark goes):
-the FE hand does not wrap the cylinder. Measured on this case (issue 8 notes): it converges in
-4 increments, 4220 steps, 32 s; MCP 13-15, PIP 14-75, DIP -5-45 deg; no distal pad touches;
-the thumb stays at its rest angles (u = 3.1, radial); the palm takes 29 N (regions 2, 15-18,
-21; means 10-61 kPa, peak 165 kPa) with 1.05 mm penetration (> 0.8 mm). At 3-5x torques the
-MCPs reach only 19-28 deg and the thumb, index and (at 5x) ring pads touch, the palm peaks
-433-556 kPa. Remove the marks when it passes.
+~25 s for both start postures. Known to fail today (xfail, strict: a pass is reported as a
+failure so the mark goes). From the flat start (the default) the FE hand does not wrap the
+cylinder: measured 8500 steps, 13 s; no distal pad touches; the thumb stays radial (u = 3.2);
+the palm takes 33 N (regions 2, 15-18, 21; means 11-103 kPa, peak 183 kPa), penetration 0.40 mm
+(skin-object Stfac 3; it was 1.05 mm at 1). From the pre-grasp posture every distal pad touches
+(fixture `pregrasp`). Remove the marks when a check passes.
 """
 
 import pytest
@@ -49,10 +48,10 @@ def solved(tmp_path_factory):
 @pytest.fixture(scope="module")
 def pregrasp(tmp_path_factory):
     """The same case from the pre-grasp posture (`--set start_posture=pregrasp`). Measured: it
-    converges in 9970 steps (34 s); all five distal pads touch (thumb 2.3 N, index 3.4, middle
-    3.9, ring 4.0, little 5.3; 35 N in all); the thumb ends over the index (u = 1.16), not the
-    middle finger; penetration 0.83 mm (> 0.8); the index pad's force sits on one node of the
-    8 mm mesh (640 kPa)."""
+    converges in 8300 steps (12 s); all five distal pads touch (thumb 5.6 N, index 4.1, middle
+    3.7, ring 3.7, little 2.6; 41 N in all); penetration 0.31 mm; peak 262 kPa (distal palm under
+    the ring MCP); but the thumb ends radial (u = 3.05), and region 7 is grazed (2 kPa), below
+    the 5 kPa floor of "tens of kPa"."""
     return _solve(tmp_path_factory, start_posture="pregrasp")
 
 
@@ -65,17 +64,16 @@ def test_pregrasp_every_distal_phalanx_touches(pregrasp):
     assert pregrasp["distal_contact"] == {k: True for k in sanity.DISTAL_REGIONS}, pregrasp
 
 
-@pytest.mark.xfail(reason="the CM torques end the thumb over the index (issue 8)", strict=True)
+@pytest.mark.xfail(reason="the CM torques leave the thumb radial (issue 8)", strict=True)
 def test_pregrasp_thumb_over_the_middle_finger(pregrasp):
     assert pregrasp["thumb_position"] == "middle", pregrasp["thumb_u"]
 
 
-@pytest.mark.xfail(reason="0.83 mm, just above 10 % of the mesh (issue 8)", strict=True)
 def test_pregrasp_penetration(pregrasp):
     assert pregrasp["max_penetration_mm"] < 0.1 * MESH_MM
 
 
-@pytest.mark.xfail(reason="the index pad's 3.4 N sits on one node of the 8 mm mesh", strict=True)
+@pytest.mark.xfail(reason="region 7 is grazed at 2 kPa, below the 5 kPa floor", strict=True)
 def test_pregrasp_pressures_physiological(pregrasp):
     lo, hi = pregrasp["mean_kpa_range"]
     assert 5.0 <= lo and hi <= 200.0 and pregrasp["peak_kpa"] < 300.0, pregrasp
@@ -95,7 +93,6 @@ def test_thumb_over_the_middle_finger(solved):
     assert solved["thumb_position"] == "middle", solved["thumb_u"]
 
 
-@WRAP
 def test_penetration(solved):
     assert solved["max_penetration_mm"] < 0.1 * MESH_MM
 
