@@ -177,9 +177,9 @@ def quasi_static_indentation(cells=(20, 20, 8), depth=1.0, increments=5):
 GRASP_CASE = "D60-p50-M1-middle"
 
 
-def grasp(mesh_size_mm, case=GRASP_CASE, increments=None, torque_scale=4.0, workdir=None):
+def grasp(mesh_size_mm, case=GRASP_CASE, increments=None, workdir=None, **overrides):
     """Render one grasp deck and solve it quasi-statically as `gripcomfort solve` does
-    (increments None: the deck default, from_deck.INCREMENTS, adaptive).
+    (increments None: the deck default, from_deck.INCREMENTS, adaptive); `overrides` as --set.
 
     Returns steps, wall_s (deck read + solve), cpu_s (this thread), s_per_step, tet_count and
     whether it converged."""
@@ -188,8 +188,7 @@ def grasp(mesh_size_mm, case=GRASP_CASE, increments=None, torque_scale=4.0, work
     from gripcomfort.solver.from_deck import solve_deck
 
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
-        m = Matrix.load(overrides={"mesh_size_mm": float(mesh_size_mm),
-                                   "torque_scale": float(torque_scale)})
+        m = Matrix.load(overrides={"mesh_size_mm": float(mesh_size_mm), **overrides})
         render_matrix(m, tmp, [case])
         deck = Path(tmp) / "cases" / case / f"{case}_0000.rad"
         c0 = time.thread_time()
@@ -203,14 +202,39 @@ def grasp(mesh_size_mm, case=GRASP_CASE, increments=None, torque_scale=4.0, work
 
 
 def bench_grasp():
-    """The real job: D60-p50-M1-middle at 8 mm (CI mesh) and at 5 mm (the paper's mesh).
-    Targets: about 25 s per case at the CI mesh (60 cases in 15 min on 2 cores), a 5 mm grasp
+    """The real job: D60-p50-M1-middle at the matrix's torques, at 8 mm (CI mesh) and at 5 mm
+    (the paper's mesh), from the flat start and from the pre-grasp posture. Target: a 5 mm grasp
     under 60 s on one core (issues 4 and 8)."""
     out = {"load_average_1min": os.getloadavg()[0], "case": GRASP_CASE}
     for h in (8.0, 5.0):
-        for k, v in grasp(h).items():
-            out[f"grasp_{h:g}mm_{k}"] = v
+        for start in ("flat", "pregrasp"):
+            for k, v in grasp(h, start_posture=start).items():
+                out[f"grasp_{h:g}mm_{start}_{k}"] = v
     return out
+
+
+def bench_matrix(mesh_size_mm=None, jobs=2):
+    """The whole default matrix, `gripcomfort run --matrix --jobs 2`, wall seconds (render and
+    solve separately) at the CI mesh (8 mm; GRIPCOMFORT_BENCH_MATRIX_MM=5 for the paper's mesh,
+    target under 30 minutes)."""
+    from gripcomfort.conditions import Matrix
+    from gripcomfort.pipeline import render_matrix, run_matrix
+
+    h = float(mesh_size_mm or os.environ.get("GRIPCOMFORT_BENCH_MATRIX_MM", 8.0))
+    m = Matrix.load(overrides={"mesh_size_mm": h})
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        render_matrix(m, Path(tmp) / "render")
+        render_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_matrix(m, Path(tmp) / "run", jobs=jobs, progress=lambda *a: None)
+        wall = time.perf_counter() - t0
+        import pandas as pd
+        df = pd.read_csv(Path(tmp) / "run" / "dataset.csv")
+    return {f"matrix_{h:g}mm_jobs": jobs, f"matrix_{h:g}mm_render_s": render_s,
+            f"matrix_{h:g}mm_wall_s": wall, f"matrix_{h:g}mm_cases": int(len(df)),
+            f"matrix_{h:g}mm_converged": int(df["converged"].sum()),
+            f"matrix_{h:g}mm_solve_s_per_case": float(df["wall_s"].mean())}
 
 
 if __name__ == "__main__":

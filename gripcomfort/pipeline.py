@@ -73,7 +73,7 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
             hands[key] = (hand, torques.HandChain.from_skeleton(hand), pregrasp.blend_weights(hand))
         hand, chain, weights = hands[key]
         obj = objects.object_for(cond)
-        pre = cond.parameters["start_posture"] == "pregrasp" and obj.cylinder is not None
+        pre = cond.parameters.get("start_posture") == "pregrasp" and obj.cylinder is not None
         obj = objects.place_for_grasp(obj, hand, cond.diameter_mm, cond.object_spec,
                                       seat_on_palm=pre)
         if pre:
@@ -122,7 +122,7 @@ def case_payload(cond, files, dynamic=False):
             "row": {**cond.keys(), "hand_length_mm": (TABLE1[cond.hand].hand_length
                                                       if cond.hand in TABLE1 else None),
                     "mesh_size_mm": cond.mesh_size_mm,
-                    "sensor_averaging_mm": float(cond.parameters["sensor_averaging_mm"]),
+                    "sensor_averaging_mm": float(cond.parameters.get("sensor_averaging_mm", 0.0)),
                     "overrides": json.dumps(cond.overrides, sort_keys=True)}}
 
 

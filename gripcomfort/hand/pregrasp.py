@@ -135,7 +135,8 @@ def _untangle_energy(x, tets, Dinv, V0, delta, kappa, g):
                 Ds[r, c] = x[tets[e, c + 1], r] - x[n0, r]
         for r in range(3):
             for c in range(3):
-                F[r, c] = Ds[r, 0] * Dinv[e, 0, c] + Ds[r, 1] * Dinv[e, 1, c] + Ds[r, 2] * Dinv[e, 2, c]
+                F[r, c] = (Ds[r, 0] * Dinv[e, 0, c] + Ds[r, 1] * Dinv[e, 1, c]
+                           + Ds[r, 2] * Dinv[e, 2, c])
         # cofactor columns: F1 x F2, F2 x F0, F0 x F1 (columns of F)
         for c in range(3):
             a, b = (c + 1) % 3, (c + 2) % 3
@@ -203,8 +204,9 @@ def _repose(model, w, angles):
     count += np.bincount(model.bone_tets.ravel(), minlength=len(x))
     weak = np.flatnonzero((count < 2) & np.isin(np.arange(len(x)), model.fat_tets[~keep]))
     if (~keep).sum() > MAX_DROPPED * len(keep) or len(weak):
+        weak_note = f" and leaves {len(weak)} node(s) without a solid" if len(weak) else ""
         raise ValueError(f"re-posing crushes {(~keep).sum()} of {len(keep)} fat elements"
-                         + (f" and leaves {len(weak)} node(s) without a solid" if len(weak) else ""))
+                         + weak_note)
     return x, keep
 
 

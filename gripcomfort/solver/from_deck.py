@@ -522,7 +522,8 @@ def _solid_stiffness(x0, tris, tets, bulk, stfac):
     try:
         return segment_stiffness_solid(x0, tris, tets, bulk, stfac)
     except ValueError:
-        faces = {tuple(f) for k in range(4) for f in np.sort(np.delete(tets, k, axis=1), axis=1).tolist()}
+        faces = {tuple(f) for k in range(4)
+                 for f in np.sort(np.delete(tets, k, axis=1), axis=1).tolist()}
         on = np.array([tuple(f) in faces for f in np.sort(tris, axis=1).tolist()], bool)
         if on.sum() < 0.5 * len(tris):
             raise

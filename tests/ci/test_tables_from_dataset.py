@@ -39,7 +39,8 @@ def test_table7_and_r2_refit_with_lstsq(run):
     assert stats["table7"], "no Table 7 written"
     for key, coef in stats["table7"].items():
         rows = df[df["diameter_mm"] == float(key[1:])]
-        cols = {name: (rows[col] == level).to_numpy(float) for name, (col, level) in DUMMIES.items()}
+        cols = {name: (rows[col] == level).to_numpy(float)
+                for name, (col, level) in DUMMIES.items()}
         for name in [n for n, c in cols.items() if not c.any()]:   # level without a usable case
             assert coef[name] is None, (key, name)
             del cols[name]

@@ -29,7 +29,7 @@ def test_fingers_curl_round_the_handle(case):
 def test_reposed_mesh_is_valid_and_clear_of_the_handle(case):
     hand, obj, _, pose = case
     v = P.tet_volumes(pose.node_x, pose.fat_tets) / P.tet_volumes(hand.node_x, pose.fat_tets)
-    assert v.min() >= P.MIN_VOLUME_RATIO
+    assert v.min() >= P.DROP_RATIO
     assert pose.quality["pose_dropped_elements"] <= P.MAX_DROPPED * len(hand.fat_tets)
     skin = np.unique(pose.skin_tris)
     assert P.cylinder_clearance(pose.node_x[skin], obj.cylinder).min() > 0.0
@@ -71,7 +71,8 @@ def test_untangle_energy_gradient_matches_finite_differences():
             xp, xm = x.copy(), x.copy()
             xp[i, k] += h
             xm[i, k] -= h
-            fd[i, k] = (P._untangle_energy(xp, tets, Dinv, V0, 0.05, 1.0, np.zeros_like(x))
-                        - P._untangle_energy(xm, tets, Dinv, V0, 0.05, 1.0, np.zeros_like(x))) / (2 * h)
+            ep = P._untangle_energy(xp, tets, Dinv, V0, 0.05, 1.0, np.zeros_like(x))
+            em = P._untangle_energy(xm, tets, Dinv, V0, 0.05, 1.0, np.zeros_like(x))
+            fd[i, k] = (ep - em) / (2 * h)
     assert (np.linalg.det(np.stack([x[tets[:, k]] - x[tets[:, 0]] for k in (1, 2, 3)], axis=2)) < 0).any()
     assert np.abs(g - fd).max() < 1e-5 * np.abs(fd).max()
