@@ -168,7 +168,7 @@ _LN2_LO = 1.90821492927058770002e-10
 _INV_LN2 = 1.44269504088896338700e+00
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True, inline="always")
 def _expm1_core(x):
     """exp(x) - 1 for |x| < 20 (branch-free): x = k ln2 + r, |r| <= ln2 / 2, Taylor to r^13
     (truncation < 2e-17 relative, Estrin's scheme for a short dependency chain),
@@ -191,7 +191,7 @@ def _expm1_core(x):
     return t * em + (t - 1.0)
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True, inline="always")
 def _atanh_small(w):
     """atanh(w) for |w| <= 1/3: w sum_{n=0}^{16} w^(2n) / (2n + 1) (truncation < 2e-17
     relative), Estrin's scheme."""
@@ -292,7 +292,7 @@ _D = (0.22222222498468042, 0.032921569385999556, 0.008540403062793763, 0.0026639
       -0.0005990891646656739, 0.00026692333006607426)
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True, inline="always")
 def _eigvals_core(a00, a01, a02, a11, a12, a22):
     """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix, the gaps e1 - e0, e2 - e1 and
     p^2 = |A - q I|^2 / 6, branch-free (for batches); meaningful for p^2 > 1e-200.
@@ -330,7 +330,7 @@ def _eigvals_core(a00, a01, a02, a11, a12, a22):
     return e0, e1, e2, p * sq if pos else p * far, p * far if pos else p * sq, p2raw
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True, inline="always")
 def sym_eigvals3(a00, a01, a02, a11, a12, a22):
     """Eigenvalues e0 <= e1 <= e2 of a symmetric 3x3 matrix and the gaps e1 - e0, e2 - e1
     (_eigvals_core; q, q, q and zero gaps when A - q I is below 1e-100)."""
@@ -341,7 +341,7 @@ def sym_eigvals3(a00, a01, a02, a11, a12, a22):
     return e0, e1, e2, g10, g21
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True, inline="always")
 def _green_strain(h00, h01, h02, h10, h11, h12, h20, h21, h22):
     """E = (H + H^T + H^T H) / 2 (6 entries), J = det(I + H) and J - 1 (without cancellation
     for small strain: tr H + second invariant + det H)."""
@@ -358,7 +358,7 @@ def _green_strain(h00, h01, h02, h10, h11, h12, h20, h21, h22):
     return e00, e01, e02, e11, e12, e22, 1.0 + Jm1, Jm1
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True, inline="always")
 def _log_ratio_args(s0, s1, s2, g10, g21):
     """w_k = (s_k - s2) / (s_k + s2) = -2 (ev2 - ev_k) / (s_k + s2)^2 (no cancellation), so that
     ln(s_k / s2) = 2 atanh(w_k); both in [-1/3, 0] when s0 / s2 >= 1/2."""
@@ -367,7 +367,7 @@ def _log_ratio_args(s0, s1, s2, g10, g21):
     return m2 * (g10 + g21) * (a12 * a12), m2 * g21 * (a02 * a02)
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True, inline="always")
 def _ogden_term(xi, xj, pos):
     """x_k = lb_k^a - 1 (k = 0, 1, 2) and their sum for one Ogden term from the two larger ones,
     xi, xj (those of d1, d2 when pos = a > 0, of d0, d1 otherwise): the smallest is
@@ -383,7 +383,7 @@ def _ogden_term(xi, xj, pos):
     return xi, xj, xr, sx
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True, inline="always")
 def _f_times_s(h00, h01, h02, h10, h11, h12, h20, h21, h22, S00, S11, S22, S01, S02, S12):
     """P = (I + H) S, row-major."""
     f00, f11, f22 = 1.0 + h00, 1.0 + h11, 1.0 + h22
@@ -394,7 +394,7 @@ def _f_times_s(h00, h01, h02, h10, h11, h12, h20, h21, h22, S00, S11, S22, S01, 
             h20 * S02 + h21 * S12 + f22 * S22)
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
+@njit(cache=True, inline="always")
 def _spectral(e00, e01, e02, e11, e12, e22, ev0, ev1, ev2, g10, g21, S0, S1, S2):
     """S = sum_k S_k N_k of the symmetric E with distinct eigenvalues ev_k (gaps g10 = ev1 - ev0,
     g21 = ev2 - ev1) by Sylvester's formula: the spectral projections are
@@ -451,7 +451,10 @@ def _principal(mp, s0, s1, s2, g0, g1, g2, ev0, ev1, ev2, J, Jm1, pbar, use_pbar
 FAST_GAP = 1e-2
 
 
-@njit(cache=True, fastmath={"contract"})     # fused multiply-add only
+# No fastmath, not even FMA contraction: with it a freshly compiled kernel and the same kernel
+# loaded from numba's cache gave forces differing at 1e-14, so a Dask worker and a local process
+# disagreed (tests/integration/test_pipeline_workers.py); without it ~13-15 M updates/s, not ~17.
+@njit(cache=True)
 def solid_point(mp, h00, h01, h02, h10, h11, h12, h20, h21, h22, pbar, use_pbar):
     """First Piola-Kirchhoff stress of one material point from its displacement gradient H.
 
@@ -576,7 +579,7 @@ _R_WD, _R_GS, _R_JM1, _R_ISO = 38, 39, 40, 41
 BATCH_ROWS = 42
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _ogden_batch(mp, buf, use_pbar):
     """P, W, c^2, s0, J and an eligibility flag of BATCH Ogden points (material row mp) from
     their displacement gradients in buf, by the formulas of solid_point's fast path."""
@@ -701,7 +704,7 @@ def _ogden_batch(mp, buf, use_pbar):
 # ------------------------------------------------------------------------------------------------
 # 4-node tetrahedra
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def tet_forces_kernel(tet_nodes, tet_inv_dm, tet_volume, tet_h0, tet_mscale, tet_mat, mat_params,
                       x0, x, f, use_pbar, node_p, store_p, out_p):
     """Subtract the tet internal forces from f; return (energy, max c^2/h^2, inverted count).
