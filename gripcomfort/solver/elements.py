@@ -579,6 +579,11 @@ _R_WD, _R_GS, _R_JM1, _R_ISO = 38, 39, 40, 41
 BATCH_ROWS = 42
 
 
+def batch_scratch(chunks=1):
+    """Scratch of `tet_forces_kernel` for `chunks` parallel chunks: (buf, done)."""
+    return np.zeros((chunks, BATCH_ROWS * BATCH)), np.zeros((chunks, BATCH), dtype=np.bool_)
+
+
 @njit(cache=True, error_model="numpy")
 def _ogden_batch(mp, buf, use_pbar):
     """P, W, c^2, s0, J and an eligibility flag of BATCH Ogden points (material row mp) from
@@ -706,20 +711,19 @@ def _ogden_batch(mp, buf, use_pbar):
 
 @njit(cache=True, error_model="numpy")
 def tet_forces_kernel(tet_nodes, tet_inv_dm, tet_volume, tet_h0, tet_mscale, tet_mat, mat_params,
-                      x0, x, f, use_pbar, node_p, store_p, out_p):
+                      x0, x, f, use_pbar, node_p, store_p, out_p, buf, done):
     """Subtract the tet internal forces from f; return (energy, max c^2/h^2, inverted count).
 
     f_a = -V0 P grad N_a, grad N_a (a = 1..3) the rows of Dm^-1, f_0 = -(f_1 + f_2 + f_3).
     Tets are taken BATCH at a time: H of all, then the Ogden fast path (_ogden_batch) once per
     Ogden material present in the batch, solid_point for the lanes it does not take; a tet's
-    result does not depend on its batch.
+    result does not depend on its batch. `buf` (BATCH_ROWS * BATCH) and `done` (BATCH, bool)
+    are its scratch (`batch_scratch`), passed in so that the time loop allocates nothing.
     """
     energy = 0.0
     rate = 0.0
     inverted = 0
     m = tet_nodes.shape[0]
-    buf = np.zeros(BATCH_ROWS * BATCH)         # one small buffer per call, not per element
-    done = np.zeros(BATCH, dtype=np.bool_)
     for start in range(0, m, BATCH):
         nb = min(BATCH, m - start)
         for j in range(BATCH):
@@ -817,7 +821,8 @@ def tet_forces_kernel(tet_nodes, tet_inv_dm, tet_volume, tet_h0, tet_mscale, tet
 
 @njit(cache=True, parallel=True)
 def tet_forces_parallel_kernel(tet_nodes, tet_inv_dm, tet_volume, tet_h0, tet_mscale, tet_mat,
-                               mat_params, x0, x, f, use_pbar, node_p, fbuf, sums, dummy_p):
+                               mat_params, x0, x, f, use_pbar, node_p, fbuf, sums, dummy_p,
+                               buf, done):
     """tet_forces_kernel on len(fbuf) contiguous chunks of elements in parallel, each into its
     own force buffer (no write races), then summed into f. Optional: on a loaded 2-core machine
     the serial kernel was faster."""
@@ -829,7 +834,8 @@ def tet_forces_parallel_kernel(tet_nodes, tet_inv_dm, tet_volume, tet_h0, tet_ms
         fbuf[t, :, :] = 0.0
         e_, r_, i_ = tet_forces_kernel(tet_nodes[a:b], tet_inv_dm[a:b], tet_volume[a:b],
                                        tet_h0[a:b], tet_mscale[a:b], tet_mat[a:b], mat_params,
-                                       x0, x, fbuf[t], use_pbar, node_p, False, dummy_p)
+                                       x0, x, fbuf[t], use_pbar, node_p, False, dummy_p,
+                                       buf[t], done[t])
         sums[t, 0] = e_
         sums[t, 1] = r_
         sums[t, 2] = i_
@@ -1055,13 +1061,14 @@ def tet_forces(model, state, f=None, out_p=None):
         energy, rate, inverted = tet_forces_parallel_kernel(
             model.tet_nodes, model.tet_inv_dm, model.tet_volume, model.tet_h0, model.tet_mscale,
             model.tet_mat, model.mat_params, model.node_x, state.node_x, f, use_pbar,
-            state.node_p, state.tet_fbuf, state.tet_sums, state.tet_p_dummy)
+            state.node_p, state.tet_fbuf, state.tet_sums, state.tet_p_dummy,
+            state.tet_batch_buf, state.tet_batch_done)
         return energy + e_vol, rate, inverted
     energy, rate, inverted = tet_forces_kernel(
         model.tet_nodes, model.tet_inv_dm, model.tet_volume, model.tet_h0, model.tet_mscale,
         model.tet_mat,
         model.mat_params, model.node_x, state.node_x, f, use_pbar, state.node_p, store,
-        out_p if store else state.tet_p_dummy)
+        out_p if store else state.tet_p_dummy, state.tet_batch_buf[0], state.tet_batch_done[0])
     return energy + e_vol, rate, inverted
 
 

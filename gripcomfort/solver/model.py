@@ -571,6 +571,8 @@ class State:
         if model.threads > 1 and model.tet_count:
             self.tet_fbuf = np.zeros((model.threads, n, 3))
             self.tet_sums = np.zeros((model.threads, 3))
+        from gripcomfort.solver.elements import batch_scratch
+        self.tet_batch_buf, self.tet_batch_done = batch_scratch(max(model.threads, 1))
         self.e_kin = 0.0
         self.e_int = 0.0
         self.e_contact = 0.0       # penalty spring energy of contact (work of contact is in w_ext)

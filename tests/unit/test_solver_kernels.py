@@ -224,7 +224,7 @@ def test_batched_tet_kernel_equals_material_point(pressure_average):
         res = elements.tet_forces_kernel(
             m.tet_nodes[sl], m.tet_inv_dm[sl], m.tet_volume[sl], m.tet_h0[sl], m.tet_mscale[sl],
             m.tet_mat[sl], m.mat_params, m.node_x, state.node_x, f, pressure_average,
-            state.node_p, True, P)
+            state.node_p, True, P, *[a[0] for a in elements.batch_scratch()])
         return P, f, res
 
     P, f, (energy, rate, inverted) = run(slice(None))
