@@ -62,7 +62,7 @@ class CaseDeck:
 
 
 def hand_mesh_name(hand_label, mesh_size_mm, pose=None):
-    """'hand_p50_h5.inc', 'hand_p5_h7p5.inc'; a re-posed hand: 'hand_p50_h5_D40-middle.inc'."""
+    """'hand_p50_h5.inc', 'hand_p5_h7p5.inc'; a re-posed hand: 'hand_p50_h5_D40.inc'."""
     name = f"hand_{hand_label}_h{mesh_size_mm:g}".replace(".", "p")
     return name + (f"_{pose}" if pose else "") + ".inc"
 

@@ -435,7 +435,7 @@ def place_for_grasp(obj, hand, diameter_mm, spec=None, seat_on_palm=False):
     pre-grasp posture lifts round the handle). `spec` (a matrix [object] table) may override
     any key of `PLACEMENT`.
     """
-    p = dict(PLACEMENT, grasp_offset=PREGRASP_OFFSET if seat_on_palm else PLACEMENT["grasp_offset"])
+    p = dict(PLACEMENT, **({"grasp_offset": PREGRASP_OFFSET} if seat_on_palm else {}))
     p.update({k: float(v) for k, v in (spec or {}).items() if k in PLACEMENT})
     where = palm_contact(hand)
     where["x_contact"] = grasp_x(hand, diameter_mm, p["grasp_offset"])

@@ -62,7 +62,7 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
     from gripcomfort.hand import build_hand, pregrasp
 
     out_dir = Path(out_dir)
-    hands, poses, out = {}, {}, []
+    hands, weights, poses, out = {}, {}, {}, []
     for cond in matrix.conditions(case_ids):
         key = (cond.hand, cond.mesh_size_mm)
         if key not in hands:
@@ -70,8 +70,8 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
                 progress(f"building hand {cond.hand} at {cond.mesh_size_mm:g} mm")
             d = TABLE1[cond.hand]
             hand = build_hand((d.palm_length, d.finger_length, d.breadth), cond.mesh_size_mm)
-            hands[key] = (hand, torques.HandChain.from_skeleton(hand), pregrasp.blend_weights(hand))
-        hand, chain, weights = hands[key]
+            hands[key] = (hand, torques.HandChain.from_skeleton(hand))
+        hand, chain = hands[key]
         obj = objects.object_for(cond)
         pre = cond.parameters.get("start_posture") == "pregrasp" and obj.cylinder is not None
         obj = objects.place_for_grasp(obj, hand, cond.diameter_mm, cond.object_spec,
@@ -82,11 +82,13 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
             if pkey not in poses:
                 if progress:
                     progress(f"posing hand {cond.hand} round the {cond.diameter_mm:g} mm handle")
+                if key not in weights:
+                    weights[key] = pregrasp.blend_weights(hand)
                 try:
                     angles = pregrasp.pregrasp_angles(hand, obj.cylinder, pregrasp.START_THUMB,
-                                                      weights=weights)
+                                                      weights=weights[key])
                     poses[pkey] = pregrasp.push_out(
-                        pregrasp.posed(hand, angles, weights, label=f"D{cond.diameter_mm:g}"),
+                        pregrasp.posed(hand, angles, weights[key], label=f"D{cond.diameter_mm:g}"),
                         obj.cylinder)
                 except ValueError as exc:
                     raise InputError(f"start_posture pregrasp: hand {cond.hand} round the "

@@ -30,6 +30,7 @@ from dataclasses import replace
 import numpy as np
 from numba import njit
 
+from gripcomfort.hand.mesh import tet_volumes
 from gripcomfort.hand.posture import THUMB_POSITIONS, blend, blend_weights, bone_transforms
 from gripcomfort.hand.skeleton import FINGERS, Joint
 
@@ -53,11 +54,6 @@ RINGS = 4              # element rings round the distorted ones that the untangl
 # angles: turned back toward flat it would lie in the handle).
 BACK_OFF = ((1.0, 1.0), (0.85, 1.0), (0.7, 1.0))
 MAX_DROPPED = 0.015    # at most this share of the fat elements may be dropped (see `posed`)
-
-
-def tet_volumes(x, tets):
-    a, b, c, d = (x[tets[:, k]] for k in range(4))
-    return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
 
 
 def _untangle(model, x, delta=0.05, kappa=1.0, max_iter=300):
@@ -202,7 +198,9 @@ def _repose(model, w, angles):
     # a node left with fewer than two solids would hang on the membrane skin alone
     count = np.bincount(model.fat_tets[keep].ravel(), minlength=len(x))
     count += np.bincount(model.bone_tets.ravel(), minlength=len(x))
-    weak = np.flatnonzero((count < 2) & np.isin(np.arange(len(x)), model.fat_tets[~keep]))
+    in_dropped = np.zeros(len(x), bool)
+    in_dropped[model.fat_tets[~keep].ravel()] = True
+    weak = np.flatnonzero((count < 2) & in_dropped)
     if (~keep).sum() > MAX_DROPPED * len(keep) or len(weak):
         weak_note = f" and leaves {len(weak)} node(s) without a solid" if len(weak) else ""
         raise ValueError(f"re-posing crushes {(~keep).sum()} of {len(keep)} fat elements"
@@ -214,11 +212,11 @@ def posed(model, angles, weights=None, label=None):
     """`model` re-posed to joint `angles` (deg) as its new stress-free reference.
 
     Nodes move by `blend`, then `_untangle`; joints move with their bones and their limits are
-    shifted so the anatomical range is kept. `rest_angles` records the pose, `quality` the
-    smallest volume ratio of a fat element and the number still crushed (0 expected).
+    shifted so the anatomical range is kept. A pose that crushes too much is retried with the
+    finger angles scaled by `BACK_OFF`. `rest_angles` records the pose used, `quality` the
+    smallest volume ratio of a fat element and the number of elements dropped.
     """
     w = blend_weights(model) if weights is None else weights
-    angles = dict(angles)
     wanted = dict(angles)
     for k, (fingers, thumb) in enumerate(BACK_OFF):
         angles = {key: v * (thumb if key.startswith("thumb") else fingers)
@@ -231,7 +229,7 @@ def posed(model, angles, weights=None, label=None):
                 raise
     R, t = bone_transforms(model.joints, model.bones, angles)
     fat_tets = model.fat_tets[keep]
-    ratio = (tet_volumes(x, fat_tets) / tet_volumes(model.node_x, fat_tets))
+    ratio = tet_volumes(x, fat_tets) / tet_volumes(model.node_x, fat_tets)
     joints = [_pose_joint(j, R, t, angles) for j in model.joints]
     quality = dict(model.quality, pose_min_volume_ratio=float(ratio.min()),
                    pose_dropped_elements=int((~keep).sum()))
