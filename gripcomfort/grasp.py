@@ -16,7 +16,9 @@ through standard Radioss semantics, so OpenRadioss runs the same deck):
 - Carpals: /BCS fixing their main node. The object: part 4 of /BRICK, a /RBODY fixed by /BCS
   when rigid.
 - Contact: /INTER/TYPE7 skin nodes → object surface (μ = friction_object), /INTER/TYPE25 skin
-  self contact (μ = friction_skin). Regions: /SURF/SEG cards titled REGION_01 … REGION_23.
+  self contact (μ = friction_skin; Inacti 5, variable gap: skin that a re-posed hand's folds
+  overlap at the start is not pushed apart). Regions: /SURF/SEG cards titled REGION_01 …
+  REGION_23.
 """
 
 import hashlib
@@ -62,7 +64,7 @@ class CaseDeck:
 
 
 def hand_mesh_name(hand_label, mesh_size_mm, pose=None):
-    """'hand_p50_h5.inc', 'hand_p5_h7p5.inc'; a re-posed hand: 'hand_p50_h5_D40.inc'."""
+    """'hand_p50_h5.inc', 'hand_p5_h7p5.inc'; a re-posed hand: 'hand_p50_h5_D40_radial.inc'."""
     name = f"hand_{hand_label}_h{mesh_size_mm:g}".replace(".", "p")
     return name + (f"_{pose}" if pose else "") + ".inc"
 
@@ -252,7 +254,7 @@ def build_case(condition, hand, obj, torques):
                        "Stfac": CONTACT_STFAC, "Fric": float(p["friction_object"]), "Ifric": 0}))
     cards.append(Card("/INTER/TYPE25", 2, "skin self contact",
                       {"surf_ID1": SURF_SKIN, "surf_ID2": 0, "Stfac": 1.0,
-                       "Fric": float(p["friction_skin"]), "Ifric": 0}))
+                       "Fric": float(p["friction_skin"]), "Ifric": 0, "Inacti": 5}))
     skin_tri_ids = hand_ids[skin_tris]
     for r in range(1, 24):
         sel = np.flatnonzero(skin_region == r)

@@ -150,26 +150,27 @@ class ContactBuilder:
 
     def add_surface(self, secondary_nodes, main_tris, *, stiffness=None, segment_stiffness=None,
                     friction=0.0, gap=0.0, depth=None, margin=None, rebuild_every=0,
-                    name=None):
+                    name=None, variable_gap=False):
         """Secondary nodes against main triangles (outward normals, right-hand order).
 
         ``stiffness``: kN/mm, scalar or per node (indexed like the global node array);
-        ``segment_stiffness``: (nt,) per main triangle. One of the two is required."""
+        ``segment_stiffness``: (nt,) per main triangle. One of the two is required.
+        ``variable_gap``: initial penetrations are stress-free (see `SurfaceInterface`)."""
         if (stiffness is None) == (segment_stiffness is None):
             raise ValueError(f"contact {name!r}: give either stiffness or segment_stiffness")
         return self._common(SURFACE, name, secondary_nodes, stiffness, friction, gap, depth,
                             margin, rebuild_every, tris=np.asarray(main_tris, np.int64),
-                            segment_stiffness=segment_stiffness)
+                            segment_stiffness=segment_stiffness, variable_gap=bool(variable_gap))
 
     def add_self(self, tris, *, stiffness=None, segment_stiffness=None, friction=0.0, gap=0.0,
-                 depth=None, margin=None, rebuild_every=0, name=None):
-        """Self contact of a surface (skin on skin)."""
+                 depth=None, margin=None, rebuild_every=0, name=None, variable_gap=False):
+        """Self contact of a surface (skin on skin); ``variable_gap`` as in `add_surface`."""
         tris = np.asarray(tris, np.int64)
         if (stiffness is None) == (segment_stiffness is None):
             raise ValueError(f"contact {name!r}: give either stiffness or segment_stiffness")
         return self._common(SELF, name, np.unique(tris), stiffness, friction, gap, depth,
                             margin, rebuild_every, tris=tris,
-                            segment_stiffness=segment_stiffness)
+                            segment_stiffness=segment_stiffness, variable_gap=bool(variable_gap))
 
     def add_cylinder(self, secondary_nodes, point, direction, radius, *, stiffness,
                      friction=0.0, gap=0.0, length=None, motion=None, name=None, caps=False):
@@ -237,7 +238,8 @@ class ContactBuilder:
                 main=_ro(np.unique(tris)), mu=spec["friction"], gap=spec["gap"],
                 depth=float(depth), margin=margin, cell=float(max(h, 1e-9)),
                 rebuild_every=spec["rebuild_every"], tri_start=_ro(tri_start),
-                tri_index=_ro(tri_index), nbr_start=_ro(nbr_start), nbr=_ro(nbr)))
+                tri_index=_ro(tri_index), nbr_start=_ro(nbr_start), nbr=_ro(nbr),
+                variable_gap=spec["variable_gap"]))
         area = np.zeros(n)
         if self.pressure_tris:
             allt = np.unique(np.sort(np.concatenate(self.pressure_tris), axis=1), axis=0)
@@ -258,7 +260,9 @@ class SurfaceInterface:
     ``seg_k`` (nt,) penalty stiffness (kN/mm, one of them zero); ``tris`` (nt, 3) main
     triangles; ``main`` unique main nodes; ``mu`` Coulomb coefficient; ``gap``, ``depth``,
     ``margin``, ``cell`` (mm); ``tri_start``/``tri_index`` node -> triangles and
-    ``nbr_start``/``nbr`` node -> edge neighbours (CSR over all nodes, for self contact)."""
+    ``nbr_start``/``nbr`` node -> edge neighbours (CSR over all nodes, for self contact);
+    ``variable_gap`` (Radioss Inacti = 5): a node's penetration at its first evaluation is its
+    own gap offset, which closes as the node moves out and never opens again."""
 
     name: str
     self_contact: bool
@@ -278,6 +282,7 @@ class SurfaceInterface:
     nbr_start: np.ndarray
     nbr: np.ndarray
     kind: str = SURFACE
+    variable_gap: bool = False
 
 
 @dataclass(frozen=True)
@@ -329,7 +334,8 @@ class Contact:
                                            stick_tri=-np.ones(ns, np.int64),
                                            stick_w=np.zeros((ns, 3)), fn=np.zeros(ns),
                                            pen=np.zeros(ns), tri=-np.ones(ns, np.int64),
-                                           reaction=np.zeros(3)))
+                                           reaction=np.zeros(3),
+                                           pen0=np.full(ns, -1.0 if itf.variable_gap else 0.0)))
         return ContactState(interfaces=states, node_fn=np.zeros(self.n_nodes),
                             node_pen=np.zeros(self.n_nodes), work=np.zeros((16, 3)))
 
@@ -339,7 +345,8 @@ class SurfaceState:
     """Candidate lists (CSR ``cand_start`` (ns+1,), ``cand_tri``), node positions at the last
     build (``ref_sec``, ``ref_main``), stick points (``stick_tri`` (ns,) -1 when not in contact,
     ``stick_w`` (ns, 3)), per secondary node normal force ``fn`` (kN), penetration ``pen`` (mm)
-    and main triangle ``tri``; ``reaction`` (3,) total force on the main side."""
+    and main triangle ``tri``; ``reaction`` (3,) total force on the main side; ``pen0`` (ns,)
+    the variable-gap offsets (mm; -1 until a node's first evaluation)."""
 
     cand_start: np.ndarray
     cand_tri: np.ndarray
@@ -351,6 +358,7 @@ class SurfaceState:
     pen: np.ndarray
     tri: np.ndarray
     reaction: np.ndarray
+    pen0: np.ndarray
     steps_since_build: int = 0
     builds: int = 0
     max_penetration: float = 0.0
@@ -547,7 +555,8 @@ def _barycentric(e1, e2, d):
 @njit(cache=True)
 def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_start, cand_tri,
                     mu, gap, depth, self_contact, tri_start, tri_index, stick_tri, stick_w,
-                    fn_out, pen_out, tri_out, node_area, node_fn, node_pen, reaction, work):
+                    fn_out, pen_out, tri_out, node_area, node_fn, node_pen, reaction, work,
+                    pen0):
     e1, e2, nrm, bn, w = work[0], work[1], work[2], work[3], work[4]
     bw, d, F, nn = work[5], work[6], work[7], work[8]
     for j in range(3):
@@ -613,6 +622,16 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
             bw[0] = 1.0 - u - v
             bw[1] = v
             bw[2] = u
+        if best >= 0:
+            # variable gap: the first penetration seen is the node's offset, which shrinks
+            # as the node moves out (0 and no offset for a constant gap)
+            if pen0[i] < 0.0 or best_pen < pen0[i]:
+                pen0[i] = best_pen
+            best_pen -= pen0[i]
+            if best_pen <= 0.0:
+                best = -1
+        elif pen0[i] != 0.0:
+            pen0[i] = 0.0
         if best < 0:
             stick_tri[i] = -1
             fn_out[i] = 0.0
@@ -843,7 +862,7 @@ def contact_forces_arrays(contact, cstate, node_x, node_f, t=0.0, node_v=None, d
             st.cand_tri,
             itf.mu, itf.gap, itf.depth, itf.self_contact, itf.tri_start, itf.tri_index,
             st.stick_tri, st.stick_w, st.fn, st.pen, st.tri, contact.node_area, cstate.node_fn,
-            cstate.node_pen, st.reaction, cstate.work)
+            cstate.node_pen, st.reaction, cstate.work, st.pen0)
 
 
 def new_state(contact):

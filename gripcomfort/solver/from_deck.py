@@ -466,6 +466,11 @@ def _contacts(d, b, x0, notes, body_of_node=None, exact_cylinder=False):
         v = c.values
         stfac = v.get("Stfac", 0.0) or 1.0
         mu = v.get("Fric", 0.0)
+        inacti = int(v.get("Inacti", 0) or 0)
+        if inacti not in (0, 5, 1000):
+            raise _err(c, f"Inacti = {inacti}: supported are 0 or 1000 (no action) and 5 "
+                          "(variable gap: initial penetrations are stress-free)")
+        vgap = inacti == 5
         if c.keyword == "/INTER/TYPE7":
             sec = d.group(v["grnod_ID"], c)
             main = _surface_tris(d, v["surf_ID"], c)
@@ -474,13 +479,13 @@ def _contacts(d, b, x0, notes, body_of_node=None, exact_cylinder=False):
             if v.get("surf_ID2", 0) == 0:
                 seg_k = stiffness(main, stfac, c)
                 b.contact.add_self(main, segment_stiffness=seg_k, friction=mu,
-                                   name=c.title or f"inter{c.id}")
+                                   name=c.title or f"inter{c.id}", variable_gap=vgap)
                 b.contact.add_pressure_surface(main)
                 continue
             sec = np.unique(main)
             main = _surface_tris(d, v["surf_ID2"], c)
         cyl = None
-        if exact_cylinder and body_of_node is not None:
+        if exact_cylinder and body_of_node is not None and not vgap:
             owner = np.unique(body_of_node[main])
             sb = b.skeleton.bodies
             if (len(owner) == 1 and owner[0] >= 0 and sb[owner[0]].get("fixed")
@@ -501,22 +506,36 @@ def _contacts(d, b, x0, notes, body_of_node=None, exact_cylinder=False):
         try:
             seg_k = _solid_stiffness(x0, main, tets, bulk, stfac)
             b.contact.add_surface(sec, main, segment_stiffness=seg_k, friction=mu,
-                                  name=c.title or f"inter{c.id}")
+                                  name=c.title or f"inter{c.id}", variable_gap=vgap)
         except ValueError:
             k = _secondary_stiffness(d, b, x0, sec, tets, bulk, stfac, c,
                                      node_stiffness_from_segments)
             b.contact.add_surface(sec, main, stiffness=k, friction=mu,
-                                  name=c.title or f"inter{c.id}")
+                                  name=c.title or f"inter{c.id}", variable_gap=vgap)
     for blk_nodes, mat, thick, ids in b.shells:
         b.contact.add_pressure_surface(blk_nodes)
     notes["contact"] = [c.title or f"{c.keyword}/{c.id}" for c in cards]
 
 
+# A segment's penalty stiffness is capped at this multiple of its surface's median (like Radioss'
+# Stmax, but relative). K A^2 / V grows without bound over a thin tet: under the folds of a
+# re-posed hand one segment reached 2,400x the median, and the stable-step mass that every
+# node of a self contact gets from the interface's stiffest segment then made all skin nodes
+# ~800x heavier than the fat's, and the relaxation stalled. Flat meshes stay below 6x.
+SEGMENT_K_CAP = 10.0
+
+
 def _solid_stiffness(x0, tris, tets, bulk, stfac):
-    """Penalty stiffness of segments from the solids under them. Segments of a surface most of
-    whose segments sit on a solid but a few do not (a skin fold where the pre-grasp posture
-    dropped crushed elements, hand/pregrasp.py) take the median of the others; a surface with
-    no solid under half its segments is an error (ValueError)."""
+    """Penalty stiffness of segments from the solids under them, at most `SEGMENT_K_CAP` x
+    their median. Segments of a surface most of whose segments sit on a solid but a few do not
+    (a skin fold where the pre-grasp posture dropped crushed elements, hand/pregrasp.py) take
+    the median of the others; a surface with no solid under half its segments is an error
+    (ValueError)."""
+    k = _solid_stiffness_raw(x0, tris, tets, bulk, stfac)
+    return np.minimum(k, SEGMENT_K_CAP * np.median(k)) if len(k) else k
+
+
+def _solid_stiffness_raw(x0, tris, tets, bulk, stfac):
     from .contact import segment_stiffness_solid
 
     try:
@@ -555,9 +574,11 @@ def _grasp_fire():
 
 # quasi-static decks: few large increments, halved where one does not converge within this
 # budget (solve_static adaptive). 8 mm grasp: 3 increments 2,210 steps, 5: 3,210, 10: 5,240,
-# 20: 8,760 (each equilibrium converged to the same tolerance).
+# 20: 8,760 (each equilibrium converged to the same tolerance). 5,000 was too few for the first
+# increment of two pre-grasp p5 cases (D60-p05-M9: residual 1.7e-3 at 5,000 steps, halved
+# five times in vain); with 8,000 they converge in 7,300 steps in all.
 INCREMENTS = 4
-INCREMENT_BUDGET = 5000
+INCREMENT_BUDGET = 8000
 
 
 def solve_deck(path, out_dir, dynamic=False, increments=INCREMENTS, tol=1e-3, ke_tol=1e-4,

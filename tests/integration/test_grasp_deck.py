@@ -48,6 +48,22 @@ def test_case_deck_has_the_whole_model(rendered):
     assert any("overrides mesh_size_mm=8.0" in h for h in deck.header)
 
 
+def test_skin_self_contact_has_the_variable_gap_and_bad_inacti_is_refused(rendered):
+    """TYPE25 carries Inacti 5 (initial skin overlaps stress-free), which the solver reads as
+    the variable gap; a value it does not implement is an InputError naming the card."""
+    from gripcomfort import InputError
+    from gripcomfort.solver.from_deck import build
+
+    deck = read(rendered[1][0][1].starter)
+    b, _ = build(deck)
+    c = b.contact.finalize(np.asarray(b.node_x, float).reshape(-1, 3))
+    assert {itf.name: getattr(itf, "variable_gap", None) for itf in c.interfaces} == {
+        "skin to object": None, "skin self contact": True}   # the object: an exact cylinder
+    deck.find("/INTER/TYPE25")[0].values["Inacti"] = 2
+    with pytest.raises(InputError, match="TYPE25/2: Inacti = 2"):
+        build(deck)
+
+
 def test_joint_torques_are_equal_and_opposite_pairs(rendered):
     _, cases = rendered
     deck = read(cases[0][1].starter)
