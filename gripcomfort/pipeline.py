@@ -54,6 +54,34 @@ def case_files(out_dir, case_id, mesh_name):
 
 
 # --- render --------------------------------------------------------------------------------------
+POSE_TRIES = 4   # thumb postures tried, best first, before a thumb position is given up
+
+
+def _pregrasp_pose(hand, weights, cylinder, thumb, label, done):
+    """The hand re-posed round `cylinder` with the thumb at `thumb`: the first of the best
+    `POSE_TRIES` candidate postures that poses without crushing too much; else the ValueError
+    of the last. `done` caches poses by their angles (thumb positions often share one)."""
+    from dataclasses import replace
+
+    from gripcomfort.hand import pregrasp
+
+    try:
+        candidates = pregrasp.pregrasp_candidates(hand, cylinder, thumb, weights=weights)
+    except ValueError as exc:
+        return exc
+    for angles in candidates[:POSE_TRIES]:
+        key = tuple(sorted(angles.items()))
+        if key not in done:
+            try:
+                done[key] = pregrasp.push_out(pregrasp.posed(hand, angles, weights), cylinder)
+            except ValueError as exc:
+                done[key] = exc
+        if not isinstance(done[key], ValueError):
+            return replace(done[key], pose_label=label)
+        error = done[key]
+    return error
+
+
 def render_matrix(matrix, out_dir, case_ids=None, progress=None):
     """Write the decks of every selected condition; return [(condition, CaseFiles)]."""
     from gripcomfort import objects, torques
@@ -62,7 +90,7 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
     from gripcomfort.hand import build_hand, pregrasp
 
     out_dir = Path(out_dir)
-    hands, weights, poses, out = {}, {}, {}, []
+    hands, weights, poses, by_angles, out = {}, {}, {}, {}, []
     for cond in matrix.conditions(case_ids):
         key = (cond.hand, cond.mesh_size_mm)
         if key not in hands:
@@ -77,23 +105,22 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
         obj = objects.place_for_grasp(obj, hand, cond.diameter_mm, cond.object_spec,
                                       seat_on_palm=pre)
         if pre:
-            # re-posed round the handle (hand/pregrasp.py)
-            pkey = key + (cond.diameter_mm,)
+            # re-posed round the handle, the thumb at its position (hand/pregrasp.py)
+            if key not in weights:
+                weights[key] = pregrasp.blend_weights(hand)
+            pkey = key + (cond.diameter_mm, cond.thumb)
             if pkey not in poses:
                 if progress:
-                    progress(f"posing hand {cond.hand} round the {cond.diameter_mm:g} mm handle")
-                if key not in weights:
-                    weights[key] = pregrasp.blend_weights(hand)
-                try:
-                    angles = pregrasp.pregrasp_angles(hand, obj.cylinder, pregrasp.START_THUMB,
-                                                      weights=weights[key])
-                    poses[pkey] = pregrasp.push_out(
-                        pregrasp.posed(hand, angles, weights[key], label=f"D{cond.diameter_mm:g}"),
-                        obj.cylinder)
-                except ValueError as exc:
-                    raise InputError(f"start_posture pregrasp: hand {cond.hand} round the "
-                                     f"{cond.diameter_mm:g} mm handle at {cond.mesh_size_mm:g} mm: "
-                                     f"{exc}; use start_posture=flat") from None
+                    progress(f"posing hand {cond.hand} round the {cond.diameter_mm:g} mm "
+                             f"handle, thumb {cond.thumb}")
+                done = by_angles.setdefault(key + (cond.diameter_mm,), {})
+                poses[pkey] = _pregrasp_pose(hand, weights[key], obj.cylinder, cond.thumb,
+                                             f"D{cond.diameter_mm:g}_{cond.thumb}", done)
+            if isinstance(poses[pkey], ValueError):
+                raise InputError(f"start_posture pregrasp: hand {cond.hand} round the "
+                                 f"{cond.diameter_mm:g} mm handle, thumb {cond.thumb}, at "
+                                 f"{cond.mesh_size_mm:g} mm: {poses[pkey]}; use "
+                                 "start_posture=flat")
             grasp_hand = poses[pkey]
         else:
             grasp_hand = hand

@@ -11,15 +11,16 @@ posture — which holds for a model whose tissue is unstressed near that posture
 before it closes on the object: every digit curled, joint by joint from proximal to distal,
 until its skin is `gap_mm` from the object (the thumb also from the fingers). That posture is
 the mesh's reference (zero stress); the joint torques then close the last millimetres and press.
-One posture per hand and diameter; the thumb starts between index and middle and its CM torques
-turn it to the case's position, as in the paper.
+One posture per hand, diameter and thumb position: the thumb is placed at its position across
+the fingers where a posture clear of the handle, the fingers and the palm reaches it.
 
-Opt-in (`--set start_posture=pregrasp`; the default stays "flat") because it is not yet robust.
-Measured at 8 mm: D60-p50-M1-middle converges in 8300 steps with all five distal pads touching
-(flat: none), penetration 0.31 mm and peak 262 kPa, but the thumb ends radial; every p50 case
-tried converges. The re-posed p5 and p95 hands do not converge within the step budget (D50-p05:
-65,210 steps with 4x the budget; D60-p95 stalls at residual 6e-3): re-posing leaves 30-100 sliver
-elements (volume ratio < 5 %) in their flexion folds, which make the relaxation slow.
+The default start posture (`start_posture=pregrasp`; `flat` keeps the flat-meshed hand). What
+made it converge on every hand (issue 8): re-posing leaves slivers, thin elements that are
+stiff for their mass; mass-scaled to the model's step their nodes weighed 10^3-10^6 times their
+neighbours' and the relaxation round them stalled. They are dropped (`RATE_DROP`), as are the
+few needles the thumb web stretches (`RATE_NEEDLE`); initial skin overlaps in the folds are
+made stress-free by the self contact's variable gap (Radioss Inacti 5), and the penalty of a
+segment over a thin tet is capped (solver/from_deck.py `SEGMENT_K_CAP`).
 
 The re-posing is linear blend skinning (bone nodes rigid, fat and skin blended by distance to
 the bones), then an untangling (Escobar et al. 2003) of the few fat elements it would invert.
@@ -34,26 +35,40 @@ from gripcomfort.hand.mesh import tet_volumes
 from gripcomfort.hand.posture import THUMB_POSITIONS, blend, blend_weights, bone_transforms
 from gripcomfort.hand.skeleton import FINGERS, Joint
 
-# One start posture of the thumb for every thumb position (between index and middle): its CM
-# torques (torques.thumb_cm_torques) turn it to the case's position, as in the paper.
-START_THUMB = "index_middle"
 GAP_MM = 3.0          # skin to object (and thumb to finger) clearance of the pre-grasp posture
 STEP_DEG = 1.0        # closing increment of the joint-by-joint search
 CREASE_MM = 12.0      # skin this close to a joint centre is its flexion crease
 TOUCH_MM = 0.5        # the crease (and the thumb base) may come this close to the object
-# Thumb CM angles searched (deg), within the joint's limits.
+# Thumb CM angles searched (deg), within the joint's limits. Dorsal of the palm plane (y < 0)
+# the thumb would clear a 50-60 mm handle on its way over the fingers, but those postures fold
+# the thumb web into the index and 7 of 8 cases tried did not converge: not searched.
 THUMB_GRID_Y = tuple(np.arange(0.0, 40.1, 10.0))
-THUMB_GRID_Z = tuple(np.arange(-20.0, 30.1, 10.0))
+THUMB_GRID_Z = tuple(np.arange(-20.0, 50.1, 5.0))
 # Flexion caps of the search (deg): short of the anatomical limits, where a real grip stops.
+U_MARGIN = 0.1          # the thumb aims this far inside its position's range of u
 CAPS = {"mcp": 70.0, "pip": 80.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
 MIN_VOLUME_RATIO = 0.01  # the untangling aims at this share of each element's rest volume
+RATE_DROP = 100.0      # one this much stiffer (`tet_rates`) than the flat mesh's median too
+RATE_NEEDLE = 1.0e4    # and one this much even if it leaves a skin node on the membrane alone
 DROP_RATIO = 0.001     # an element left below this share is dropped (it becomes the reference)
 POSE_STEPS = 2         # re-posing increments
 RINGS = 4              # element rings round the distorted ones that the untangling moves
 # A pose that crushes more is retried with its (finger, thumb) angles scaled (the thumb keeps its
 # angles: turned back toward flat it would lie in the handle).
 BACK_OFF = ((1.0, 1.0), (0.85, 1.0), (0.7, 1.0))
-MAX_DROPPED = 0.015    # at most this share of the fat elements may be dropped (see `posed`)
+MAX_DROPPED = 0.01     # the dropped elements may hold at most this share of the posed fat volume
+
+
+def tet_rates(x, tets):
+    """Σ_a |∇N_a|² of each tet (1/mm²): up to a constant its highest eigenfrequency squared
+    over the wave speed squared, what sets its explicit stable step and so its mass scaling."""
+    Dm = np.stack([x[tets[:, k]] - x[tets[:, 0]] for k in (1, 2, 3)], axis=2)
+    flat = np.linalg.det(Dm) == 0.0
+    Dm[flat] = np.eye(3)
+    inv = np.linalg.inv(Dm)
+    rate = (inv ** 2).sum(axis=(1, 2)) + (inv.sum(axis=1) ** 2).sum(axis=1)
+    rate[flat] = np.inf
+    return rate
 
 
 def _untangle(model, x, delta=0.05, kappa=1.0, max_iter=300):
@@ -182,7 +197,8 @@ def _pose_joint(joint, R, t, angles):
 
 
 def _repose(model, w, angles):
-    """Blend + untangle in `POSE_STEPS` steps → (x, mask of the fat elements kept)."""
+    """Blend + untangle in `POSE_STEPS` steps → (x, mask of the fat elements kept, share of
+    the posed fat volume dropped)."""
     x = model.node_x
     for k in range(1, POSE_STEPS + 1):   # in steps: each untangling starts near its answer
         step = [{key: v * (k - i) / POSE_STEPS for key, v in angles.items()} for i in (0, 1)]
@@ -193,19 +209,36 @@ def _repose(model, w, angles):
             x, crushed = _untangle(model, x, delta=0.005, max_iter=500)
     # What still is crushed lies in a flexion fold, where real fat and skin fold away: those
     # elements are dropped (a handful; more means the pose is wrong).
-    ratio = tet_volumes(x, model.fat_tets) / tet_volumes(model.node_x, model.fat_tets)
+    tets = model.fat_tets
+    ratio = tet_volumes(x, tets) / tet_volumes(model.node_x, tets)
     keep = ratio >= DROP_RATIO
-    # a node left with fewer than two solids would hang on the membrane skin alone
-    count = np.bincount(model.fat_tets[keep].ravel(), minlength=len(x))
+    count = np.bincount(tets[keep].ravel(), minlength=len(x))
     count += np.bincount(model.bone_tets.ravel(), minlength=len(x))
+    # Slivers the untangling left (thin, not small: stiff for their mass) are dropped too, the
+    # stiffest first, where their nodes keep a solid: mass-scaled to the model's step, one
+    # sliver's nodes weigh 10^3-10^6 times their neighbours' and the quasi-static relaxation
+    # round them does not converge (issue 8: the p5 and p95 hands). A needle (a web tet from a
+    # thumb bone to the index skin, stretched 70 mm) goes even if a skin node is left on the
+    # membrane alone.
+    skin = np.zeros(len(x), bool)
+    skin[model.skin_tris.ravel()] = True
+    rate = tet_rates(x, tets) / np.median(tet_rates(model.node_x, tets))
+    for e in np.argsort(-rate):
+        if rate[e] <= RATE_DROP:
+            break
+        if keep[e] and ((count[tets[e]] > 1) | (skin[tets[e]] & (rate[e] > RATE_NEEDLE))).all():
+            keep[e] = False
+            count[tets[e]] -= 1
     in_dropped = np.zeros(len(x), bool)
     in_dropped[model.fat_tets[~keep].ravel()] = True
-    weak = np.flatnonzero((count < 2) & in_dropped)
-    if (~keep).sum() > MAX_DROPPED * len(keep) or len(weak):
+    weak = np.flatnonzero((count < 1) & in_dropped & ~skin)
+    vol = np.abs(tet_volumes(x, tets))
+    lost = float(vol[~keep].sum() / vol.sum())
+    if lost > MAX_DROPPED or len(weak):
         weak_note = f" and leaves {len(weak)} node(s) without a solid" if len(weak) else ""
-        raise ValueError(f"re-posing crushes {(~keep).sum()} of {len(keep)} fat elements"
-                         + weak_note)
-    return x, keep
+        raise ValueError(f"re-posing drops {(~keep).sum()} of {len(keep)} fat elements, "
+                         f"{100 * lost:.2g} % of the fat volume" + weak_note)
+    return x, keep, lost
 
 
 def posed(model, angles, weights=None, label=None):
@@ -213,8 +246,9 @@ def posed(model, angles, weights=None, label=None):
 
     Nodes move by `blend`, then `_untangle`; joints move with their bones and their limits are
     shifted so the anatomical range is kept. A pose that crushes too much is retried with the
-    finger angles scaled by `BACK_OFF`. `rest_angles` records the pose used, `quality` the
-    smallest volume ratio of a fat element and the number of elements dropped.
+    finger angles scaled by `BACK_OFF`. `rest_angles` records the pose used; `quality` the
+    smallest volume ratio of a fat element, the number of elements dropped, the share of the
+    posed fat volume they held, and the skin nodes left on the membrane alone.
     """
     w = blend_weights(model) if weights is None else weights
     wanted = dict(angles)
@@ -222,7 +256,7 @@ def posed(model, angles, weights=None, label=None):
         angles = {key: v * (thumb if key.startswith("thumb") else fingers)
                   for key, v in wanted.items()}
         try:
-            x, keep = _repose(model, w, angles)
+            x, keep, lost = _repose(model, w, angles)
             break
         except ValueError:
             if k == len(BACK_OFF) - 1:
@@ -231,8 +265,11 @@ def posed(model, angles, weights=None, label=None):
     fat_tets = model.fat_tets[keep]
     ratio = tet_volumes(x, fat_tets) / tet_volumes(model.node_x, fat_tets)
     joints = [_pose_joint(j, R, t, angles) for j in model.joints]
+    solids = np.zeros(len(x), bool)
+    solids[fat_tets.ravel()] = solids[model.bone_tets.ravel()] = True
     quality = dict(model.quality, pose_min_volume_ratio=float(ratio.min()),
-                   pose_dropped_elements=int((~keep).sum()))
+                   pose_dropped_elements=int((~keep).sum()), pose_dropped_volume_share=lost,
+                   pose_membrane_nodes=int((~solids[np.unique(model.skin_tris)]).sum()))
     return replace(model, node_x=x, fat_tets=fat_tets, joints=joints, quality=quality,
                    pose_label=label or "pose",
                    rest_angles={k: float(v) for k, v in angles.items()})
@@ -258,15 +295,21 @@ def _descendants(joints, bone):
 
 
 def pregrasp_angles(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
-    """Joint angles (deg) of the pre-grasp posture for a placed cylinder and a thumb position.
+    """Joint angles (deg) of the pre-grasp posture: the best of `pregrasp_candidates`."""
+    return pregrasp_candidates(model, cylinder, thumb, gap_mm, weights)[0]
+
+
+def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
+    """Joint angles (deg) of pre-grasp postures for a placed cylinder and a thumb position,
+    best first (they differ in the thumb).
 
     Fingers: MCP, then PIP, then DIP, each flexed in `STEP_DEG` steps while the skin it moves
     stays `gap_mm` clear of the cylinder — except the skin within `CREASE_MM` of the joint, the
     flexion crease, which is allowed to come to `TOUCH_MM` (it is what presses on a handle) — up
     to `CAPS`. Thumb: over a grid of CM angles, MCP and IP closed the same way against the
-    cylinder and the posed fingers; of the postures that stay clear, the one whose tip lies
-    nearest the position's place across the fingers (`post.sanity.THUMB_U`), then the one whose
-    pad is nearest the gap.
+    cylinder, the posed fingers and the palm; of the postures that stay clear, the one whose tip lies
+    nearest the range across the fingers that `post.sanity` names the position (its u nearest
+    `THUMB_U`), then the one whose pad is nearest the gap.
     """
     from scipy.spatial import cKDTree
 
@@ -313,36 +356,48 @@ def pregrasp_angles(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
         for j in ("mcp", "pip", "dip"):
             close(angles, f"{f}_{j}", moved_skin(f"{f}_{j}"), CAPS[j], to_object)
 
-    # the thumb, against the object and the posed fingers
+    # the thumb, against the object and the posed fingers; its phalanges also against the palm
+    # (its metacarpal's skin joins the palm's)
     fingers = np.concatenate([moved_skin(f"{f}_mcp") for f in FINGERS])
     tree = cKDTree(pose_of(fingers, angles))
     thumb_nodes = moved_skin("thumb_cm")
+    phalanges = moved_skin("thumb_mcp")
+    metacarpal = np.setdiff1d(thumb_nodes, phalanges)
+    others = np.setdiff1d(skin, thumb_nodes)
+    hand_tree = cKDTree(pose_of(others, angles))
     tip = moved_skin("thumb_ip")
     tris = np.asarray(model.skin_tris)
     region = np.asarray(model.skin_region)
 
-    def to_all(x):
+    def to_fingers(x):
         return np.minimum(to_object(x), tree.query(x)[0])
 
-    best = None
+    def to_all(x):
+        return np.minimum(to_object(x), hand_tree.query(x)[0])
+
+    u_of = sorted(THUMB_U.values())
+    mid = {v: ((a + v) / 2 if a is not None else -np.inf, (v + b) / 2 if b is not None else np.inf)
+           for a, v, b in zip([None] + u_of[:-1], u_of, u_of[1:] + [None])}
+    lo, hi = mid[THUMB_U[thumb]]
+    lo, hi = lo + U_MARGIN, hi - U_MARGIN
+    found = []
     for cy in THUMB_GRID_Y:
         for cz in THUMB_GRID_Z:
             trial = dict(angles, thumb_cm_y=float(cy), thumb_cm_z=float(cz))
-            c0 = to_all(pose_of(thumb_nodes, trial))
-            if c0.min() < TOUCH_MM:
+            if (to_fingers(pose_of(metacarpal, trial)).min() < TOUCH_MM
+                    or to_all(pose_of(phalanges, trial)).min() < TOUCH_MM):
                 continue
             for j in ("thumb_mcp", "thumb_ip"):
                 close(trial, j, moved_skin(j), CAPS[j], to_all)
             x = model.node_x.copy()
             x[thumb_nodes] = pose_of(thumb_nodes, trial)
             x[fingers] = tree.data
-            score = (abs(thumb_u(x, tris, region) - THUMB_U[thumb]),
-                     abs(to_all(x[tip]).min() - gap_mm))
-            if best is None or score < best[0]:
-                best = (score, trial)
-    if best is None:
+            u = thumb_u(x, tris, region)
+            score = (max(lo - u, u - hi, 0.0), abs(to_all(x[tip]).min() - gap_mm))
+            found.append((score, len(found), trial))
+    if not found:
         raise ValueError("no thumb posture clears the object and the fingers")
-    return best[1]
+    return [trial for _, _, trial in sorted(found)]
 
 
 def push_out(model, cylinder, gap_mm=0.1, max_push_mm=2.5):

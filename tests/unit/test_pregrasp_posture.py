@@ -16,7 +16,7 @@ def case():
     obj = objects.place_for_grasp(objects.cylinder(60.0, mesh_size=8.0), hand, 60.0,
                                   seat_on_palm=True)
     w = P.blend_weights(hand)
-    angles = P.pregrasp_angles(hand, obj.cylinder, P.START_THUMB, weights=w)
+    angles = P.pregrasp_angles(hand, obj.cylinder, "index_middle", weights=w)
     return hand, obj, angles, P.posed(hand, angles, w, label="D60")
 
 
@@ -30,9 +30,40 @@ def test_reposed_mesh_is_valid_and_clear_of_the_handle(case):
     hand, obj, _, pose = case
     v = P.tet_volumes(pose.node_x, pose.fat_tets) / P.tet_volumes(hand.node_x, pose.fat_tets)
     assert v.min() >= P.DROP_RATIO
-    assert pose.quality["pose_dropped_elements"] <= P.MAX_DROPPED * len(hand.fat_tets)
+    assert pose.quality["pose_dropped_volume_share"] <= P.MAX_DROPPED
     skin = np.unique(pose.skin_tris)
     assert P.cylinder_clearance(pose.node_x[skin], obj.cylinder).min() > 0.0
+
+
+def test_reposed_mesh_has_no_sliver_the_drop_could_take(case):
+    """Every fat element left stiffer than `RATE_DROP` x the flat median has a node that
+    dropping it would leave without a solid (a skin node may be, past `RATE_NEEDLE`)."""
+    hand, _, _, pose = case
+    rate = P.tet_rates(pose.node_x, pose.fat_tets) / np.median(
+        P.tet_rates(hand.node_x, hand.fat_tets))
+    count = np.bincount(pose.fat_tets.ravel(), minlength=len(pose.node_x))
+    count += np.bincount(pose.bone_tets.ravel(), minlength=len(pose.node_x))
+    skin = np.zeros(len(pose.node_x), bool)
+    skin[pose.skin_tris.ravel()] = True
+    for e in np.flatnonzero(rate > P.RATE_DROP):
+        t = pose.fat_tets[e]
+        assert ((count[t] <= 1) & ~(skin[t] & (rate[e] > P.RATE_NEEDLE))).any()
+    assert rate.max() < 1e3                  # on this hand none is left
+
+
+def test_tet_rates_exact():
+    """Σ_a |∇N_a|² of the unit right tetrahedron: ∇N_1..3 are the unit axes and ∇N_0 =
+    −(1, 1, 1), so 3 + 3 = 6; scaled by s it is 6 / s²; a regular tetrahedron of edge a has
+    |∇N_a| = 1 / height = 3 / (sqrt 6 a) for each of its four nodes, so 4 · 9 / (6 a²) = 6 / a²;
+    a flat one is infinite."""
+    right = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    regular = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float)  # a = 2 sqrt 2
+    flat = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
+    T = np.array([[0, 1, 2, 3]])
+    assert P.tet_rates(right, T)[0] == pytest.approx(6.0, rel=1e-12)
+    assert P.tet_rates(2.5 * right, T)[0] == pytest.approx(6.0 / 2.5 ** 2, rel=1e-12)
+    assert P.tet_rates(regular, T)[0] == pytest.approx(6.0 / 8.0, rel=1e-12)
+    assert P.tet_rates(flat, T)[0] == np.inf
 
 
 def test_bones_and_wrist_cut_do_not_move_in_untangling(case):
