@@ -27,7 +27,9 @@ PARAMETERS = {
     "skin_thickness_mm": 1.0,
     "torque_scale": 1.0,
     "mesh_size_mm": 5.0,
-    "start_posture": "flat",   # or "pregrasp": the hand re-posed round the handle (hand/pregrasp.py)
+    # "pregrasp": the hand re-posed, stress-free, round the handle (hand/pregrasp.py); "flat":
+    # the flat-meshed hand, which the torques do not close round a cylinder (issue 8)
+    "start_posture": "pregrasp",
     # Per-digit factors on every joint torque of that digit (the thumb's includes its CM), and an
     # extra factor on the two thumb CM torques (gripcomfort.torques.condition_torques).
     "torque_scale_thumb": 1.0,

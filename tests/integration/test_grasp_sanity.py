@@ -7,12 +7,13 @@ finger's distal phalanx touches the cylinder, the thumb ends over the middle fin
 penetration < 10 % of the mesh size, final ke/ie < 1e-4, loaded-area region means of tens of
 kPa and peaks below 300 kPa (`gripcomfort.post.sanity`).
 
-~25 s for both start postures. Known to fail today (xfail, strict: a pass is reported as a
-failure so the mark goes). From the flat start (the default) the FE hand does not wrap the
-cylinder: measured 8500 steps, 13 s; no distal pad touches; the thumb stays radial (u = 3.2);
-the palm takes 33 N (regions 2, 15-18, 21; means 11-103 kPa, peak 183 kPa), penetration 0.40 mm
-(skin-object Stfac 3; it was 1.05 mm at 1). From the pre-grasp posture every distal pad touches
-(fixture `pregrasp`). Remove the marks when a check passes.
+From the default pre-grasp posture and, for comparison, from the flat start
+(`start_posture=flat`). A check known to fail is marked xfail, strict: a pass is reported as a
+failure, so the mark goes when the model gets there. From the flat start the FE hand does not
+wrap the cylinder (no distal pad touches; the thumb stays radial). From the pre-grasp posture
+the thumb cannot be placed over the fingers of a 60 mm handle: no thumb CM posture palmar of
+the palm plane clears the handle on its way round (hand/pregrasp.py), so it starts, and ends,
+radial.
 """
 
 import pytest
@@ -41,18 +42,14 @@ def _solve(tmp_path_factory, **overrides):
 
 
 @pytest.fixture(scope="module")
-def solved(tmp_path_factory):
-    return _solve(tmp_path_factory)
+def flat(tmp_path_factory):
+    return _solve(tmp_path_factory, start_posture="flat")
 
 
 @pytest.fixture(scope="module")
 def pregrasp(tmp_path_factory):
-    """The same case from the pre-grasp posture (`--set start_posture=pregrasp`). Measured: it
-    converges in 8300 steps (12 s); all five distal pads touch (thumb 5.6 N, index 4.1, middle
-    3.7, ring 3.7, little 2.6; 41 N in all); penetration 0.31 mm; peak 262 kPa (distal palm under
-    the ring MCP); but the thumb ends radial (u = 3.05), and region 7 is grazed (2 kPa), below
-    the 5 kPa floor of "tens of kPa"."""
-    return _solve(tmp_path_factory, start_posture="pregrasp")
+    """The default start: the pre-grasp posture."""
+    return _solve(tmp_path_factory)
 
 
 def test_pregrasp_converges(pregrasp):
@@ -64,7 +61,8 @@ def test_pregrasp_every_distal_phalanx_touches(pregrasp):
     assert pregrasp["distal_contact"] == {k: True for k in sanity.DISTAL_REGIONS}, pregrasp
 
 
-@pytest.mark.xfail(reason="the CM torques leave the thumb radial (issue 8)", strict=True)
+@pytest.mark.xfail(reason="no pre-grasp thumb posture reaches over the fingers of a 60 mm "
+                          "handle (issue 8)", strict=True)
 def test_pregrasp_thumb_over_the_middle_finger(pregrasp):
     assert pregrasp["thumb_position"] == "middle", pregrasp["thumb_u"]
 
@@ -79,32 +77,32 @@ def test_pregrasp_pressures_physiological(pregrasp):
     assert 5.0 <= lo and hi <= 200.0 and pregrasp["peak_kpa"] < 300.0, pregrasp
 
 
-def test_converges(solved):
-    assert solved["converged"], solved["failure"]
+def test_flat_converges(flat):
+    assert flat["converged"], flat["failure"]
 
 
 @WRAP
-def test_every_distal_phalanx_touches(solved):
-    assert solved["distal_contact"] == {k: True for k in sanity.DISTAL_REGIONS}, solved
+def test_flat_every_distal_phalanx_touches(flat):
+    assert flat["distal_contact"] == {k: True for k in sanity.DISTAL_REGIONS}, flat
 
 
 @WRAP
-def test_thumb_over_the_middle_finger(solved):
-    assert solved["thumb_position"] == "middle", solved["thumb_u"]
+def test_flat_thumb_over_the_middle_finger(flat):
+    assert flat["thumb_position"] == "middle", flat["thumb_u"]
 
 
-def test_penetration(solved):
-    assert solved["max_penetration_mm"] < 0.1 * MESH_MM
+def test_flat_penetration(flat):
+    assert flat["max_penetration_mm"] < 0.1 * MESH_MM
 
 
-def test_energy(solved):
-    assert solved["ke_ratio"] < 1e-4
+def test_flat_energy(flat):
+    assert flat["ke_ratio"] < 1e-4
 
 
-def test_pressures_physiological(solved):
-    lo, hi = solved["mean_kpa_range"]
-    assert 5.0 <= lo and hi <= 200.0, solved["mean_kpa_range"]
-    assert solved["peak_kpa"] < 300.0
+def test_flat_pressures_physiological(flat):
+    lo, hi = flat["mean_kpa_range"]
+    assert 5.0 <= lo and hi <= 200.0, flat["mean_kpa_range"]
+    assert flat["peak_kpa"] < 300.0
 
 
 def _fake_result(tmp_path, loaded_regions, pressure_kpa):
@@ -118,7 +116,7 @@ def _fake_result(tmp_path, loaded_regions, pressure_kpa):
     from gripcomfort.post.regions import triangle_areas
     from gripcomfort.units import kpa_to_gpa
 
-    m = Matrix.load(overrides={"mesh_size_mm": 12.0})
+    m = Matrix.load(overrides={"mesh_size_mm": 12.0, "start_posture": "flat"})
     [(cond, files)] = render_matrix(m, tmp_path, [CASE])
     deck = read(files.starter)
     index = {int(i): k for k, i in enumerate(deck.node_ids)}
