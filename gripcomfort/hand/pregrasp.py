@@ -44,8 +44,8 @@ TOUCH_MM = 0.5        # the crease (and the thumb base) may come this close to t
 # the thumb web into the index and 7 of 8 cases tried did not converge: not searched.
 THUMB_GRID_Y = tuple(np.arange(0.0, 40.1, 10.0))
 THUMB_GRID_Z = tuple(np.arange(-20.0, 50.1, 5.0))
+U_MARGIN = 0.1        # the thumb aims this far inside its position's range of u
 # Flexion caps of the search (deg): short of the anatomical limits, where a real grip stops.
-U_MARGIN = 0.1          # the thumb aims this far inside its position's range of u
 CAPS = {"mcp": 70.0, "pip": 80.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
 MIN_VOLUME_RATIO = 0.01  # the untangling aims at this share of each element's rest volume
 RATE_DROP = 100.0      # one this much stiffer (`tet_rates`) than the flat mesh's median too
@@ -307,9 +307,9 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
     stays `gap_mm` clear of the cylinder — except the skin within `CREASE_MM` of the joint, the
     flexion crease, which is allowed to come to `TOUCH_MM` (it is what presses on a handle) — up
     to `CAPS`. Thumb: over a grid of CM angles, MCP and IP closed the same way against the
-    cylinder, the posed fingers and the palm; of the postures that stay clear, the one whose tip lies
-    nearest the range across the fingers that `post.sanity` names the position (its u nearest
-    `THUMB_U`), then the one whose pad is nearest the gap.
+    cylinder, the posed fingers and the palm; of the postures that stay clear, the ones whose
+    tip lies nearest the range across the fingers that `post.sanity` names the position (its u
+    nearest `THUMB_U`), then the one whose pad is nearest the gap.
     """
     from scipy.spatial import cKDTree
 
@@ -375,11 +375,11 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
     def to_all(x):
         return np.minimum(to_object(x), hand_tree.query(x)[0])
 
-    u_of = sorted(THUMB_U.values())
-    mid = {v: ((a + v) / 2 if a is not None else -np.inf, (v + b) / 2 if b is not None else np.inf)
-           for a, v, b in zip([None] + u_of[:-1], u_of, u_of[1:] + [None])}
-    lo, hi = mid[THUMB_U[thumb]]
-    lo, hi = lo + U_MARGIN, hi - U_MARGIN
+    # the range of u that post.sanity names this position: halfway to the neighbouring ones
+    u_all = sorted(THUMB_U.values())
+    k = u_all.index(THUMB_U[thumb])
+    lo = (u_all[k - 1] + u_all[k]) / 2 + U_MARGIN if k > 0 else -np.inf
+    hi = (u_all[k] + u_all[k + 1]) / 2 - U_MARGIN if k + 1 < len(u_all) else np.inf
     found = []
     for cy in THUMB_GRID_Y:
         for cz in THUMB_GRID_Z:
