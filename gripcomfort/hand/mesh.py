@@ -239,6 +239,18 @@ def tet_volumes(X, T):
     return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
 
 
+def tet_rates(x, tets):
+    """Σ_a |∇N_a|² of each tet (1/mm²): up to a constant its highest eigenfrequency squared
+    over the wave speed squared, what sets its explicit stable step and so its mass scaling."""
+    Dm = np.stack([x[tets[:, k]] - x[tets[:, 0]] for k in (1, 2, 3)], axis=2)
+    flat = np.linalg.det(Dm) == 0.0
+    Dm[flat] = np.eye(3)
+    inv = np.linalg.inv(Dm)
+    rate = (inv ** 2).sum(axis=(1, 2)) + (inv.sum(axis=1) ** 2).sum(axis=1)
+    rate[flat] = np.inf
+    return rate
+
+
 def boundary_faces(T):
     """Faces of exactly one tetrahedron, oriented outward (for positively oriented tets)."""
     F = np.concatenate([T[:, [0, 2, 1]], T[:, [0, 1, 3]], T[:, [0, 3, 2]], T[:, [1, 2, 3]]])

@@ -31,7 +31,7 @@ from dataclasses import replace
 import numpy as np
 from numba import njit
 
-from gripcomfort.hand.mesh import tet_volumes
+from gripcomfort.hand.mesh import tet_rates, tet_volumes
 from gripcomfort.hand.posture import THUMB_POSITIONS, blend, blend_weights, bone_transforms
 from gripcomfort.hand.skeleton import FINGERS, Joint
 
@@ -57,18 +57,6 @@ RINGS = 4              # element rings round the distorted ones that the untangl
 # angles: turned back toward flat it would lie in the handle).
 BACK_OFF = ((1.0, 1.0), (0.85, 1.0), (0.7, 1.0))
 MAX_DROPPED = 0.01     # the dropped elements may hold at most this share of the posed fat volume
-
-
-def tet_rates(x, tets):
-    """Σ_a |∇N_a|² of each tet (1/mm²): up to a constant its highest eigenfrequency squared
-    over the wave speed squared, what sets its explicit stable step and so its mass scaling."""
-    Dm = np.stack([x[tets[:, k]] - x[tets[:, 0]] for k in (1, 2, 3)], axis=2)
-    flat = np.linalg.det(Dm) == 0.0
-    Dm[flat] = np.eye(3)
-    inv = np.linalg.inv(Dm)
-    rate = (inv ** 2).sum(axis=(1, 2)) + (inv.sum(axis=1) ** 2).sum(axis=1)
-    rate[flat] = np.inf
-    return rate
 
 
 def _untangle(model, x, delta=0.05, kappa=1.0, max_iter=300):
@@ -230,7 +218,7 @@ def _repose(model, w, angles):
             keep[e] = False
             count[tets[e]] -= 1
     in_dropped = np.zeros(len(x), bool)
-    in_dropped[model.fat_tets[~keep].ravel()] = True
+    in_dropped[tets[~keep].ravel()] = True
     weak = np.flatnonzero((count < 1) & in_dropped & ~skin)
     vol = np.abs(tet_volumes(x, tets))
     lost = float(vol[~keep].sum() / vol.sum())

@@ -17,7 +17,7 @@ K = 3.0
 PATH = [-0.2, -0.5, -0.1, -0.3, 0.1, -0.2]
 
 
-def _forces(variable_gap, self_contact=False):
+def _forces(variable_gap):
     P = np.array([[-5.0, -5.0, 0.0], [5.0, -5.0, 0.0], [5.0, 5.0, 0.0], [-5.0, 5.0, 0.0]])
     tris = np.array([[0, 1, 2], [0, 2, 3]])
     x = np.vstack([P, [[0.3, -0.4, PATH[0]]]])
