@@ -2,7 +2,7 @@
 processes (`run --jobs 2`) and on a Dask LocalCluster of 2 single-threaded worker processes
 reached through its scheduler address (`run --scheduler ADDRESS`), issue 7.
 
-The cases go through the pipeline's own dispatch (`pipeline._solve_all` + `land`, what
+The cases go through the pipeline's own dispatch (`pipeline.solve_all` + `land`, what
 `run_matrix` does after rendering), so the three ways differ only in where a payload is solved.
 To isolate the overhead the timed cases are the small Ogden cube deck of test_solve_deck (48
 tets, well under a second each): a grasp case at 12 mm takes ~75 s, which would drown the
@@ -46,10 +46,10 @@ def _cube_cases(out_dir, n):
 def _timed(todo, jobs=1, scheduler=None):
     """Wall time to solve and land every case one way (the rows must all have converged), and
     the mean pickled sizes of the payloads sent and the results returned."""
-    from gripcomfort.pipeline import _solve_all, case_payload, land
+    from gripcomfort.pipeline import solve_all, case_payload, land
 
     t0 = time.perf_counter()
-    results = [(files, result) for files, result in _solve_all(todo, jobs, scheduler, False)]
+    results = [(files, result) for files, result in solve_all(todo, jobs, scheduler, False)]
     rows = [land(files, result) for files, result in results]
     wall = time.perf_counter() - t0
     bad = [r["case"] for r in rows if not r["converged"]]

@@ -281,7 +281,7 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
     progress(f"{len(cases)} cases: {len(rows)} already solved, {len(todo)} to solve"
              + (f", {len(busy)} being solved by another run" if busy else ""))
     try:
-        for k, (files, result) in enumerate(_solve_all(todo, jobs, scheduler, dynamic), 1):
+        for k, (files, result) in enumerate(solve_all(todo, jobs, scheduler, dynamic), 1):
             row = land(files, result)
             release(files)
             _report(progress, k, len(todo), row)
@@ -326,7 +326,7 @@ def post_results(out_dir, progress=print):
     return write_dataset(rows, out_dir, progress)
 
 
-def _solve_all(todo, jobs, scheduler, dynamic):
+def solve_all(todo, jobs, scheduler, dynamic):
     """Yield (files, result) as cases finish, solved here, in local processes or on Dask."""
     payloads = [(files, case_payload(cond, files, dynamic)) for cond, files in todo]
     if scheduler is not None:

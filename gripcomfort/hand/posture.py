@@ -85,12 +85,18 @@ def blend_weights(model):
     return w / w.sum(axis=1, keepdims=True)
 
 
+def linear_blend(X, weights, bones, R, t):
+    """Points X (n, 3) under bone transforms R, t, blended by their (n, n_bones) weights."""
+    out = np.zeros_like(X)
+    for b, name in enumerate(bones):
+        out += weights[:, b:b + 1] * (X @ R[name].T + t[name])
+    return out
+
+
 def blend(model, weights, R, t):
     """Node positions under bone transforms R, t: bone nodes rigidly, the rest blended."""
     X = model.node_x
-    out = np.zeros_like(X)
-    for b, name in enumerate(model.bones):
-        out += weights[:, b:b + 1] * (X @ R[name].T + t[name])
+    out = linear_blend(X, weights, model.bones, R, t)
     for b, name in enumerate(model.bones):
         idx = model.bone_nodes[b]
         out[idx] = X[idx] @ R[name].T + t[name]

@@ -32,7 +32,8 @@ import numpy as np
 from numba import njit
 
 from gripcomfort.hand.mesh import tet_rates, tet_volumes
-from gripcomfort.hand.posture import THUMB_POSITIONS, blend, blend_weights, bone_transforms
+from gripcomfort.hand.posture import (THUMB_POSITIONS, blend, blend_weights, bone_transforms,
+                                     linear_blend)
 from gripcomfort.hand.skeleton import FINGERS, Joint
 
 GAP_MM = 3.0          # skin to object (and thumb to finger) clearance of the pre-grasp posture
@@ -317,11 +318,7 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
 
     def pose_of(nodes, angles):
         R, t = bone_transforms(model.joints, model.bones, angles)
-        X = model.node_x[nodes]
-        out = np.zeros_like(X)
-        for b, name in enumerate(model.bones):
-            out += w[nodes, b:b + 1] * (X @ R[name].T + t[name])
-        return out
+        return linear_blend(model.node_x[nodes], w[nodes], model.bones, R, t)
 
     def close(angles, key, nodes, cap, clearance):
         """Flex `key` in steps up to `cap` while every node far from the joint keeps `gap_mm`
