@@ -210,7 +210,8 @@ def _sanity_columns(files, keys):
     s = grasp_sanity(files.directory, files.starter, keys["mesh_size_mm"], keys["thumb"])
     return {"sanity_ok": s["ok"], "distal_contacts": int(sum(s["distal_contact"].values())),
             "thumb_position_found": s["thumb_position"], "thumb_ok": s["thumb_ok"],
-            "penetration_ok": s["penetration_ok"], "contact_nodes": s["contact_nodes"],
+            "penetration_ok": s["penetration_ok"], "max_penetration_mm": s["max_penetration_mm"],
+            "contact_nodes": s["contact_nodes"],
             "peak_kpa": s["peak_kpa"]}
 
 
@@ -242,14 +243,13 @@ def post_case(files, averaging_mm=0.0):
     """Region pressures of a solved case from its result.npz and the deck's REGION surfaces,
     nodal pressure averaged over a sensor cell of radius `averaging_mm` first (0: none)."""
     from gripcomfort.deck import read
-    from gripcomfort.post.regions import deck_region_triangles, region_pressures
+    from gripcomfort.post.regions import deck_region_triangles, object_contact, region_pressures
 
     deck = read(files.starter)
     res = np.load(files.directory / "result.npz")
     index = {int(i): k for k, i in enumerate(deck.node_ids)}
     tris, tri_region = deck_region_triangles(deck, index)
-    force = (res["node_contact_force"] if "node_contact_force" in res.files
-             else np.zeros(len(res["node_x"])))           # a deck without contact
+    force, _ = object_contact(res)
     stats = region_pressures(res["node_x"], force, tris, tri_region, averaging_mm=averaging_mm)
     row = {f"p{r}_kpa": stats[r]["mean_kpa"] for r in REGIONS}
     row.update({f"p{r}_peak_kpa": stats[r]["peak_kpa"] for r in REGIONS})

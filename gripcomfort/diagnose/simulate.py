@@ -180,14 +180,14 @@ def post_case(case_dir, case_id, averaging_mm):
     """Region pressures of a solved case with the sensor averaging radius (pipeline.post_case
     with `averaging_mm`; the pipeline's own post does not take the radius yet)."""
     from gripcomfort.deck import read
-    from gripcomfort.post.regions import deck_region_triangles, region_pressures
+    from gripcomfort.post.regions import deck_region_triangles, object_contact, region_pressures
 
     case_dir = Path(case_dir)
     deck = read(case_dir / f"{case_id}_0000.rad")
     res = np.load(case_dir / "result.npz")
     index = {int(i): k for k, i in enumerate(deck.node_ids)}
     tris, tri_region = deck_region_triangles(deck, index)
-    stats = region_pressures(res["node_x"], res["node_contact_force"], tris, tri_region,
+    stats = region_pressures(res["node_x"], object_contact(res)[0], tris, tri_region,
                              averaging_mm=float(averaging_mm))
     row = {f"p{r}_kpa": s["mean_kpa"] for r, s in stats.items()}
     row.update({f"p{r}_peak_kpa": s["peak_kpa"] for r, s in stats.items()})

@@ -102,6 +102,20 @@ def sensor_average(node_x, node_p_kpa, node_area, tris, radius_mm):
     return out
 
 
+def object_contact(res):
+    """Normal force (kN) and penetration (mm) per node from contact with the object: the
+    interfaces of a result.npz (`res`, a mapping) other than self contact, since skin pressed on
+    skin (a fingertip on the palm) does not press on the handle. A result without
+    per-interface arrays gives its totals; one without contact, zeros."""
+    if "interface_self" in res:
+        other = ~np.asarray(res["interface_self"], bool)
+        return (np.asarray(res["interface_node_force"])[other].sum(axis=0),
+                np.asarray(res["interface_node_penetration"])[other].max(axis=0, initial=0.0))
+    n = len(res["node_x"])
+    return (np.asarray(res["node_contact_force"]) if "node_contact_force" in res else np.zeros(n),
+            np.asarray(res["node_penetration"]) if "node_penetration" in res else np.zeros(n))
+
+
 def region_pressures(node_x, node_normal_force, tris, tri_region, *, threshold_kpa=0.5,
                      n_regions=N_REGIONS, averaging_mm=0.0):
     """Pressure statistics per region.

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gripcomfort.post.regions import deck_region_triangles, region_pressures
+from gripcomfort.post.regions import deck_region_triangles, object_contact, region_pressures
 
 DISTAL_REGIONS = {"thumb": 1, "index": 3, "middle": 6, "ring": 9, "little": 12}
 FINGER_REGIONS = {"index": (3, 4, 5), "middle": (6, 7, 8)}
@@ -54,13 +54,13 @@ def grasp_sanity(case_dir, starter, mesh_size_mm, thumb=None):
     node_x = np.asarray(res["node_x"])
     index = {int(i): k for k, i in enumerate(node_ids)}
     tris, reg = deck_region_triangles(deck, index)
-    fn = np.asarray(res["node_contact_force"])
+    fn, node_pen = object_contact(res)
     stats = region_pressures(node_x, fn, tris, reg)
 
     touching = {name: bool(stats[r]["force_n"] > 0) for name, r in DISTAL_REGIONS.items()}
     u = thumb_u(node_x, tris, reg)
     position = min(THUMB_U, key=lambda p: abs(THUMB_U[p] - u))
-    pen = float(np.max(res["node_penetration"], initial=0.0))
+    pen = float(np.max(node_pen, initial=0.0))
     ke = float(summary["ke_ratio"])
     loaded = {r: s for r, s in stats.items() if s["contact_area_mm2"] > 0}
     means = [s["mean_kpa"] for s in loaded.values()]
@@ -73,7 +73,7 @@ def grasp_sanity(case_dir, starter, mesh_size_mm, thumb=None):
         "thumb_position": position,
         "thumb_ok": None if thumb is None else position == thumb,
         "contact_nodes": int((fn > 0).sum()),
-        "max_penetration_mm": pen,
+        "max_penetration_mm": pen,          # into the object (not skin into skin)
         "penetration_ok": pen < PENETRATION_FRACTION * float(mesh_size_mm),
         "ke_ratio": ke,
         "ke_ok": ke < KE_RATIO_MAX,

@@ -3,7 +3,10 @@
 result.npz (solver units: mm, kN, GPa, J, ms):
   node_ids (n,), node_x (n,3) final positions in deck node order, node_u (n,3) displacements;
   with contact: node_contact_force (n,) normal contact force kN, node_contact_pressure (n,) GPa
-  (normal force / tributary area), node_penetration (n,) mm;
+  (normal force / tributary area), node_penetration (n,) mm, all interfaces together; and per
+  interface (k of them): interface_names (k,), interface_self (k,) bool (a self contact),
+  interface_node_force (k, n) kN and interface_node_penetration (k, n) mm of its secondary
+  nodes (what presses on a node from that interface alone: skin on a handle, not skin on skin);
   with a skeleton: joint_names (nj,), joint_angles (nj,2) rad (second column NaN for revolute);
   history_step, history_t, history_residual, history_ke_ratio, history_e_kin, history_e_int,
   history_w_ext, history_w_bc (k,).
@@ -30,6 +33,7 @@ def result_arrays(model, run):
         out["node_contact_force"] = state.contact.node_fn.copy()
         out["node_contact_pressure"] = contact_pressure(model.contact, state.contact)
         out["node_penetration"] = state.contact.node_pen.copy()
+        out.update(interface_arrays(model.contact, state.contact))
     if model.skeleton is not None and state.skeleton is not None:
         from .skeleton import joint_angles
         angles = joint_angles(model.skeleton, state.skeleton)
@@ -41,6 +45,20 @@ def result_arrays(model, run):
     for key, value in run.history.items():
         out[f"history_{key}"] = np.asarray(value)
     return out
+
+
+def interface_arrays(contact, cstate):
+    """Per-interface normal force and penetration of the secondary nodes, (k, n) each."""
+    itfs = contact.interfaces
+    fn = np.zeros((len(itfs), contact.n_nodes))
+    pen = np.zeros_like(fn)
+    for k, (itf, st) in enumerate(zip(itfs, cstate.interfaces)):
+        fn[k, itf.sec] = st.fn
+        pen[k, itf.sec] = st.pen
+    return {"interface_names": np.array([itf.name for itf in itfs], dtype=str),
+            "interface_self": np.array([bool(getattr(itf, "self_contact", False))
+                                        for itf in itfs]),
+            "interface_node_force": fn, "interface_node_penetration": pen}
 
 
 def summary(model, run, mode, **extra):
@@ -63,6 +81,14 @@ def summary(model, run, mode, **extra):
         from .contact import contact_pressure
         p = contact_pressure(model.contact, state.contact)
         out["max_contact_pressure_kpa"] = float(gpa_to_kpa(p.max(initial=0.0)))
+        per = interface_arrays(model.contact, state.contact)
+        out["interfaces"] = [
+            {"name": str(name), "self_contact": bool(own),
+             "normal_force_n": kn_to_n(float(f.sum())),
+             "max_penetration_mm": float(q.max(initial=0.0))}
+            for name, own, f, q in zip(per["interface_names"], per["interface_self"],
+                                       per["interface_node_force"],
+                                       per["interface_node_penetration"])]
     out.update(extra)
     return out
 

@@ -232,6 +232,12 @@ def test_contact_deck(tmp_path):
     assert area.sum() == pytest.approx(100.0, rel=1e-6)           # tributary areas tile the face
     assert fn.sum() / area.sum() * 1e6 == pytest.approx(5.0, rel=0.01)
     assert np.all(np.abs(p[touching] / 5.0 - 1.0) < 0.35)
+    # the one interface's own arrays: the same forces (a rigid plate has no pressure surface)
+    assert list(res["interface_names"]) == ["skin-plate"] and not res["interface_self"][0]
+    np.testing.assert_array_equal(res["interface_node_force"][0], fn)
+    np.testing.assert_array_equal(res["interface_node_penetration"][0], res["node_penetration"])
+    [itf] = summary["interfaces"]
+    assert itf["normal_force_n"] == pytest.approx(F * 1e3, rel=0.01)
 
 
 def test_dynamic_run(tmp_path):

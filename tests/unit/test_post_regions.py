@@ -86,3 +86,22 @@ def test_sensor_averaging_spreads_a_peak_over_the_cell():
     assert avg[5]["contact_area_mm2"] > 4 * raw[5]["contact_area_mm2"]
     assert avg[5]["mean_kpa"] < raw[5]["mean_kpa"] / 4
     assert avg[8]["force_n"] == 0.0                                         # 5 mm away: none
+
+
+def test_object_contact_leaves_out_self_contact():
+    """Two interfaces, skin on the handle and skin on skin: node 0 pressed by the handle
+    (2 kN, 0.1 mm) and by a fingertip (5 kN, 0.9 mm), node 1 only by the handle. What presses
+    on the handle is the first interface alone."""
+    from gripcomfort.post.regions import object_contact
+
+    res = {"node_x": np.zeros((3, 3)), "node_contact_force": np.array([7.0, 1.0, 0.0]),
+           "node_penetration": np.array([0.9, 0.2, 0.0]),
+           "interface_self": np.array([False, True]),
+           "interface_node_force": np.array([[2.0, 1.0, 0.0], [5.0, 0.0, 0.0]]),
+           "interface_node_penetration": np.array([[0.1, 0.2, 0.0], [0.9, 0.0, 0.0]])}
+    force, pen = object_contact(res)
+    np.testing.assert_array_equal(force, [2.0, 1.0, 0.0])
+    np.testing.assert_array_equal(pen, [0.1, 0.2, 0.0])
+    old = {k: res[k] for k in ("node_x", "node_contact_force", "node_penetration")}
+    np.testing.assert_array_equal(object_contact(old)[0], [7.0, 1.0, 0.0])   # totals
+    assert not object_contact({"node_x": np.zeros((2, 3))})[0].any()        # no contact
