@@ -3,8 +3,10 @@
 Layout of an output directory:
 
     meshes/hand_p50_h5.inc        the hand mesh, shared by every case of that hand
+    meshes/hand_p50_h5_flat.npz   its flat posture, where the pressure maps unroll the palm
     cases/<case>/<case>_0000.rad  starter (includes ../../meshes/…), <case>_0001.rad engine
     cases/<case>/result.npz, summary.json, row.json
+    cases/<case>/pressure_map.png, posture.png   (report/case_figures.py)
     dataset.csv                   one row per case (DESIGN §12)
     stats/                        Tables 7–8, Steel-Dwass, figures
 
@@ -45,6 +47,26 @@ class CaseFiles:
     def files(self):
         """The files the case is solved from (a deck without a shared mesh has no include)."""
         return [self.starter, self.engine] + ([self.include] if self.include.is_file() else [])
+
+
+def flat_hand_path(out_dir, hand, mesh_size_mm):
+    """meshes/hand_p50_h5_flat.npz: the hand's flat-posture node positions (by node id), where
+    the per-case pressure maps unroll the palm."""
+    from gripcomfort.grasp import hand_mesh_name
+
+    name = hand_mesh_name(hand, mesh_size_mm).replace(".inc", "_flat.npz")
+    return Path(out_dir) / "meshes" / name
+
+
+def _write_flat_hand(path, hand):
+    import io
+
+    from gripcomfort.io import write_bytes
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, node_ids=np.arange(1, len(hand.node_x) + 1),
+                        node_x=np.asarray(hand.node_x, np.float32))
+    write_bytes(path, buf.getvalue())
 
 
 def case_files(out_dir, case_id, mesh_name):
@@ -99,6 +121,7 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
             d = TABLE1[cond.hand]
             hand = build_hand((d.palm_length, d.finger_length, d.breadth), cond.mesh_size_mm)
             hands[key] = (hand, torques.HandChain.from_skeleton(hand))
+            _write_flat_hand(flat_hand_path(out_dir, *key), hand)
         hand, chain = hands[key]
         obj = objects.object_for(cond)
         pre = cond.parameters.get("start_posture") == "pregrasp" and obj.cylinder is not None
@@ -148,6 +171,7 @@ def case_payload(cond, files, dynamic=False):
             "engine": (files.engine.name, files.engine.read_bytes()),
             "include": ((files.include.name, files.include.read_bytes())
                         if files.include.is_file() else None),
+            "flat": _flat_bytes(files, cond),
             "row": {**cond.keys(), "hand_length_mm": (TABLE1[cond.hand].hand_length
                                                       if cond.hand in TABLE1 else None),
                     "mesh_size_mm": cond.mesh_size_mm,
@@ -155,7 +179,13 @@ def case_payload(cond, files, dynamic=False):
                     "overrides": json.dumps(cond.overrides, sort_keys=True)}}
 
 
-RESULT_FILES = ("result.npz", "summary.json", "result.vtu", "error.txt")
+def _flat_bytes(files, cond):
+    path = flat_hand_path(files.include.parent.parent, cond.hand, cond.mesh_size_mm)
+    return path.read_bytes() if path.is_file() else None
+
+
+RESULT_FILES = ("result.npz", "summary.json", "result.vtu", "error.txt", "pressure_map.png",
+                "posture.png")
 
 
 def solve_payload(payload):
@@ -193,6 +223,9 @@ def solve_payload(payload):
             row.update(post)
             if any(post[f"p{r}_area_mm2"] for r in REGIONS) or _has_regions(files):
                 row.update(_sanity_columns(files, payload["row"]))
+                if payload.get("flat"):
+                    (Path(tmp) / "flat.npz").write_bytes(payload["flat"])
+                    row["figure_failure"] = case_figures(files, Path(tmp) / "flat.npz")
         except Exception as exc:  # a failed case never sinks the others
             row["converged"] = False
             row["failure"] = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
@@ -258,6 +291,40 @@ def post_case(files, averaging_mm=0.0):
     return row
 
 
+def case_figures(files, flat_path):
+    """pressure_map.png (the unrolled palm, like the paper's Figure 13) and posture.png (like
+    its Figure 9) of a solved case; returns "" or why they could not be drawn (a figure never
+    fails its case)."""
+    try:
+        from gripcomfort.deck import read
+        from gripcomfort.grasp import PART_SKIN
+        from gripcomfort.post.regions import (deck_region_triangles, nodal_pressure_kpa,
+                                              object_contact)
+        from gripcomfort.report.case_figures import posture, pressure_map
+
+        deck = read(files.starter)
+        res = np.load(files.directory / "result.npz")
+        index = {int(i): k for k, i in enumerate(deck.node_ids)}
+        take = np.vectorize(index.__getitem__, otypes=[np.int64])
+        tris, tri_region = deck_region_triangles(deck, index)
+        skin = take(np.concatenate([b.nodes for b in deck.elements
+                                    if b.kind == "SH3N" and b.part == PART_SKIN]))
+        obj = [c for c in deck.find("/SURF/SEG") if c.title == "OBJECT_SURFACE"]
+        obj_tris = take(np.array([it[1:4] for it in obj[0].items], np.int64))
+        flat = np.load(flat_path)
+        x0 = res["node_x"] - res["node_u"]
+        x0[take(flat["node_ids"])] = flat["node_x"]
+        force, _ = object_contact(res)
+        p = nodal_pressure_kpa(res["node_x"], force, skin)
+        title = (f"{files.case_id}: {1e3 * force.sum():.0f} N on the object, "
+                 f"largest nodal pressure {p.max():.0f} kPa")
+        pressure_map(x0, tris, tri_region, p, files.directory / "pressure_map.png", title)
+        posture(res["node_x"], skin, obj_tris, p, files.directory / "posture.png", title)
+        return ""
+    except Exception as exc:  # noqa: BLE001 - a missing figure is reported, not fatal
+        return f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
+
+
 # --- the whole matrix ----------------------------------------------------------------------------
 def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=False,
                scheduler=None):
@@ -317,6 +384,9 @@ def post_results(out_dir, progress=print):
         if row.get("converged") and (d / "result.npz").is_file():
             files = CaseFiles(row["case"], d, starter, d / f"{row['case']}_0001.rad", starter)
             row.update(post_case(files, float(row.get("sensor_averaging_mm") or 0.0)))
+            flat = flat_hand_path(out_dir, row["hand"], row["mesh_size_mm"])
+            if flat.is_file():
+                row["figure_failure"] = case_figures(files, flat)
             write_json(row_path, row)
         rows.append(row)
     if not rows:

@@ -64,3 +64,9 @@ def test_kill_and_resume_gives_the_uninterrupted_dataset(tmp_path):
     assert list(a["case"]) == CASES and a["case"].is_unique
     pd.testing.assert_frame_equal(a, b)
     assert json.loads((killed / "cases" / CASES[0] / "row.json").read_text())["converged"]
+    # every case, resumed or not, lands with its two figures (pipeline.case_figures)
+    for out in (killed, clean):
+        for c in CASES:
+            assert json.loads((out / "cases" / c / "row.json").read_text())["figure_failure"] == ""
+            for name in ("pressure_map.png", "posture.png"):
+                assert (out / "cases" / c / name).read_bytes()[:4] == b"\x89PNG"
