@@ -373,8 +373,9 @@ def write_dataset(rows, out_dir, progress=print):
 
 
 def post_results(out_dir, progress=print):
-    """Post-process every solved case of a results directory again and rewrite dataset.csv
-    (after a change of the region map or the post-processing; the solver is not run)."""
+    """Post-process every solved case of a results directory again (region pressures, the
+    sanity checks, the figures) and rewrite dataset.csv, after a change of the region map or
+    the post-processing; the solver is not run."""
     out_dir = Path(out_dir)
     rows = []
     for row_path in sorted((out_dir / "cases").glob("*/row.json")):
@@ -384,9 +385,11 @@ def post_results(out_dir, progress=print):
         if row.get("converged") and (d / "result.npz").is_file():
             files = CaseFiles(row["case"], d, starter, d / f"{row['case']}_0001.rad", starter)
             row.update(post_case(files, float(row.get("sensor_averaging_mm") or 0.0)))
-            flat = flat_hand_path(out_dir, row["hand"], row["mesh_size_mm"])
-            if flat.is_file():
-                row["figure_failure"] = case_figures(files, flat)
+            if _has_regions(files):
+                row.update(_sanity_columns(files, row))
+                flat = flat_hand_path(out_dir, row["hand"], row["mesh_size_mm"])
+                if flat.is_file():
+                    row["figure_failure"] = case_figures(files, flat)
             write_json(row_path, row)
         rows.append(row)
     if not rows:

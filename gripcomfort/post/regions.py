@@ -178,15 +178,34 @@ def nodal_pressure_kpa(node_x, node_normal_force, tris):
 
 
 def deck_region_triangles(deck, node_index):
-    """Skin triangles (node indices) and their region from a deck's REGION_NN /SURF/SEG cards.
+    """Skin triangles (node indices) and their region (0 = none) from a deck's REGION_NN
+    /SURF/SEG cards: every triangle of the shell parts those segments lie on, so that a node's
+    tributary area is all its skin, not only its share inside the map (a fingertip node at the
+    map's edge would otherwise carry its whole force on a third of its area). Region segments
+    that are no shell element are kept as they are.
 
     node_index : mapping node id → index into the result arrays.
     """
-    tris, region = [], []
+    region_of = {}
     for card in deck.find("/SURF/SEG"):
         if card.title.startswith("REGION_"):
             r = int(card.title.split("_")[1])
             for seg in card.items:
-                tris.append([node_index[int(n)] for n in seg[1:4]])
-                region.append(r)
-    return np.array(tris, dtype=np.int64).reshape(-1, 3), np.array(region, dtype=np.int64)
+                region_of[tuple(sorted(int(n) for n in seg[1:4]))] = r
+    tris, region, matched = [], [], set()
+    for blk in deck.elements:
+        if blk.kind != "SH3N":
+            continue
+        keys = [tuple(sorted(t)) for t in blk.nodes.tolist()]
+        labels = [region_of.get(k, 0) for k in keys]
+        if any(labels):
+            tris += blk.nodes.tolist()
+            region += labels
+            matched.update(keys)
+    for key, r in region_of.items():
+        if key not in matched:
+            tris.append(list(key))
+            region.append(r)
+    ids = np.array(tris, dtype=np.int64).reshape(-1, 3)
+    index = np.vectorize(node_index.__getitem__, otypes=[np.int64])
+    return (index(ids) if len(ids) else ids), np.array(region, dtype=np.int64)

@@ -27,7 +27,8 @@ LOADED_KPA = 0.5                  # post.regions' threshold of a loaded node
 
 
 def region_borders(tris, tri_region):
-    """(k, 2) node pairs of the edges where two regions meet or a region ends."""
+    """(k, 2) node pairs of the edges where two regions meet or a region ends (region 0, the
+    skin outside the map, has no borders of its own)."""
     tris = np.asarray(tris, np.int64)
     edges = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     reg = np.repeat(np.asarray(tri_region, np.int64), 3)
@@ -37,7 +38,7 @@ def region_borders(tris, tri_region):
     hi = np.full(len(uniq), np.iinfo(np.int64).min)
     np.minimum.at(lo, inv, reg)
     np.maximum.at(hi, inv, reg)
-    return uniq[(count == 1) | (lo != hi)]
+    return uniq[((count == 1) | (lo != hi)) & (hi > 0)]     # not between unmapped triangles
 
 
 def _face_values(tris, node_value):
@@ -66,7 +67,7 @@ def pressure_map(flat_x, tris, tri_region, node_p_kpa, path, title="", vmax=None
     norm = _norm(node_p_kpa, vmax)
     fig, ax = plt.subplots(figsize=(6.4, 8.0))
     ax.add_collection(PolyCollection(uv[tris[order]], facecolors=UNLOADED, edgecolors="none"))
-    loaded = tris[(np.asarray(node_p_kpa)[tris] > LOADED_KPA).any(axis=1)]
+    loaded = tris[(np.asarray(node_p_kpa)[tris] > LOADED_KPA).any(axis=1) & (tri_region > 0)]
     if len(loaded):
         ax.tripcolor(uv[:, 0], uv[:, 1], loaded, np.asarray(node_p_kpa, float), cmap=CMAP,
                      norm=norm, shading="gouraud")

@@ -105,3 +105,30 @@ def test_object_contact_leaves_out_self_contact():
     old = {k: res[k] for k in ("node_x", "node_contact_force", "node_penetration")}
     np.testing.assert_array_equal(object_contact(old)[0], [7.0, 1.0, 0.0])   # totals
     assert not object_contact({"node_x": np.zeros((2, 3))})[0].any()        # no contact
+
+
+def test_deck_region_triangles_take_the_whole_skin():
+    """A skin of four shell triangles (a 2 x 1 strip of unit squares), the left square's two
+    in REGION_01: all four come back, the right two with region 0, so a node on the map's edge
+    has its whole tributary area. 1 N on the middle top node is 2,000 kPa on its 0.5 mm^2 (a
+    third of each of its three triangles), not 3,000 kPa on the 1/3 mm^2 of its two region
+    triangles; the region gets the 2/3 N of its two corners."""
+    from gripcomfort.deck.model import Card, Deck, ElementBlock
+    from gripcomfort.post.regions import deck_region_triangles
+
+    x = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0], [1, 1, 0], [2, 1, 0]], float)
+    ids = np.arange(1, 7) * 10
+    quads = [(10, 20, 50), (10, 50, 40), (20, 30, 60), (20, 60, 50)]
+    deck = Deck(node_ids=ids, node_x=x,
+                elements=[ElementBlock("SH3N", 1, np.arange(1, 5), np.array(quads))],
+                cards=[Card("/SURF/SEG", 101, "REGION_01", {},
+                            [(1, 10, 20, 50, 0), (2, 10, 50, 40, 0)])])
+    index = {int(i): k for k, i in enumerate(ids)}
+    tris, region = deck_region_triangles(deck, index)
+    assert tris.tolist() == [[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]]
+    assert region.tolist() == [1, 1, 0, 0]
+    force = np.zeros(6)
+    force[4] = 1e-3                                  # 1 N on node 50 (index 4), kN
+    stats = region_pressures(x, force, tris, region, threshold_kpa=0.0)
+    assert stats[1]["peak_kpa"] == pytest.approx(2000.0)
+    assert stats[1]["force_n"] == pytest.approx(2.0 / 3.0)
