@@ -297,7 +297,6 @@ def case_figures(files, flat_path):
     fails its case)."""
     try:
         from gripcomfort.deck import read
-        from gripcomfort.grasp import PART_SKIN
         from gripcomfort.post.regions import (deck_region_triangles, nodal_pressure_kpa,
                                               object_contact)
         from gripcomfort.report.case_figures import posture, pressure_map
@@ -306,9 +305,7 @@ def case_figures(files, flat_path):
         res = np.load(files.directory / "result.npz")
         index = {int(i): k for k, i in enumerate(deck.node_ids)}
         take = np.vectorize(index.__getitem__, otypes=[np.int64])
-        tris, tri_region = deck_region_triangles(deck, index)
-        skin = take(np.concatenate([b.nodes for b in deck.elements
-                                    if b.kind == "SH3N" and b.part == PART_SKIN]))
+        skin, tri_region = deck_region_triangles(deck, index)          # the whole skin
         obj = [c for c in deck.find("/SURF/SEG") if c.title == "OBJECT_SURFACE"]
         obj_tris = take(np.array([it[1:4] for it in obj[0].items], np.int64))
         flat = np.load(flat_path)
@@ -318,7 +315,7 @@ def case_figures(files, flat_path):
         p = nodal_pressure_kpa(res["node_x"], force, skin)
         title = (f"{files.case_id}: {1e3 * force.sum():.0f} N on the object, "
                  f"largest nodal pressure {p.max():.0f} kPa")
-        pressure_map(x0, tris, tri_region, p, files.directory / "pressure_map.png", title)
+        pressure_map(x0, skin, tri_region, p, files.directory / "pressure_map.png", title)
         posture(res["node_x"], skin, obj_tris, p, files.directory / "posture.png", title)
         return ""
     except Exception as exc:  # noqa: BLE001 - a missing figure is reported, not fatal

@@ -26,23 +26,28 @@ OBJECT = np.array([0.55, 0.6, 0.7])
 LOADED_KPA = 0.5                  # post.regions' threshold of a loaded node
 
 
+def _edges(tris):
+    """Unique edges of triangles (k, 2), the edge of each triangle corner's side (3m,) and how
+    many triangles share each edge (k,)."""
+    edges = np.sort(np.asarray(tris, np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    uniq, inv, count = np.unique(edges, axis=0, return_inverse=True, return_counts=True)
+    return uniq, inv.ravel(), count
+
+
+def _long_axis(points):
+    return np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][0]
+
+
 def region_borders(tris, tri_region):
     """(k, 2) node pairs of the edges where two regions meet or a region ends (region 0, the
     skin outside the map, has no borders of its own)."""
-    tris = np.asarray(tris, np.int64)
-    edges = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    uniq, inv, count = _edges(tris)
     reg = np.repeat(np.asarray(tri_region, np.int64), 3)
-    uniq, inv, count = np.unique(edges, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
     lo = np.full(len(uniq), np.iinfo(np.int64).max)
     hi = np.full(len(uniq), np.iinfo(np.int64).min)
     np.minimum.at(lo, inv, reg)
     np.maximum.at(hi, inv, reg)
     return uniq[((count == 1) | (lo != hi)) & (hi > 0)]     # not between unmapped triangles
-
-
-def _face_values(tris, node_value):
-    return np.asarray(node_value)[tris].mean(axis=1)
 
 
 def _norm(node_p_kpa, vmax):
@@ -99,15 +104,12 @@ def _view(v, up):
 def end_caps(x, tris):
     """An open tube's end discs: (x with one centre node per open end, fan triangles). A closed
     surface (an STL handle) has no open ends and gets none."""
-    tris = np.asarray(tris, np.int64)
-    edges = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    uniq, _, count = _edges(tris)
     rim = uniq[count == 1]
     if not len(rim):
         return x, np.zeros((0, 3), np.int64)
     nodes = x[np.unique(tris)]
-    axis = np.linalg.svd(nodes - nodes.mean(axis=0), full_matrices=False)[2][0]
-    side = (x[rim].mean(axis=1) - nodes.mean(axis=0)) @ axis > 0
+    side = (x[rim].mean(axis=1) - nodes.mean(axis=0)) @ _long_axis(nodes) > 0
     x, caps = np.asarray(x, float), []
     for end in (False, True):
         ring = rim[side == end]
@@ -137,11 +139,10 @@ def posture(node_x, skin_tris, object_tris, node_p_kpa, path, title="", vmax=Non
     skin_tris = np.asarray(skin_tris, np.int64)
     x, caps = end_caps(np.asarray(node_x, float), object_tris)
     object_tris = np.concatenate([np.asarray(object_tris, np.int64), caps])
-    obj = x[np.unique(object_tris)]
-    axis = np.linalg.svd(obj - obj.mean(axis=0), full_matrices=False)[2][0]
+    axis = _long_axis(x[np.unique(object_tris)])
     axis = axis if axis[1] >= 0 else -axis                     # the viewer on the radial side
     norm = _norm(node_p_kpa, vmax)
-    value = _face_values(skin_tris, node_p_kpa)
+    value = np.asarray(node_p_kpa)[skin_tris].mean(axis=1)
     skin = np.where((value > LOADED_KPA)[:, None], CMAP(norm(value))[:, :3], SKIN)
     faces = np.concatenate([skin_tris, object_tris])
     base = np.concatenate([skin, np.tile(OBJECT, (len(object_tris), 1))])
