@@ -234,7 +234,12 @@ def bench_matrix(mesh_size_mm=None, jobs=2):
     return {f"matrix_{h:g}mm_jobs": jobs, f"matrix_{h:g}mm_render_s": render_s,
             f"matrix_{h:g}mm_wall_s": wall, f"matrix_{h:g}mm_cases": int(len(df)),
             f"matrix_{h:g}mm_converged": int(df["converged"].sum()),
-            f"matrix_{h:g}mm_solve_s_per_case": float(df["wall_s"].mean())}
+            f"matrix_{h:g}mm_solve_s_per_case": float(df["wall_s"].mean()),
+            # what the time bought (issue 8's checks), so that a faster run cannot hide a worse one
+            f"matrix_{h:g}mm_penetration_ok": int(df["penetration_ok"].sum()),
+            f"matrix_{h:g}mm_max_penetration_mm": float(df["max_penetration_mm"].max()),
+            f"matrix_{h:g}mm_thumb_ok": int(df["thumb_ok"].sum()),
+            f"matrix_{h:g}mm_sanity_ok": int(df["sanity_ok"].sum())}
 
 
 if __name__ == "__main__":
