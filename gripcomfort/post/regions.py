@@ -25,6 +25,7 @@ from gripcomfort.units import gpa_to_kpa, kn_to_n, kpa_to_gpa
 
 N_REGIONS = 23
 COMFORT_REGIONS = (5, 8, 9, 18, 23)
+LOADED_KPA = 0.5          # a node above this pressure is "loaded" (its area counts)
 
 
 def triangle_areas(node_x, tris):
@@ -116,7 +117,7 @@ def object_contact(res):
             np.asarray(res["node_penetration"]) if "node_penetration" in res else np.zeros(n))
 
 
-def region_pressures(node_x, node_normal_force, tris, tri_region, *, threshold_kpa=0.5,
+def region_pressures(node_x, node_normal_force, tris, tri_region, *, threshold_kpa=LOADED_KPA,
                      n_regions=N_REGIONS, averaging_mm=0.0):
     """Pressure statistics per region.
 

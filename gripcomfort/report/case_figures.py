@@ -18,12 +18,12 @@ from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 
 from gripcomfort.io import atomic_path  # noqa: E402
+from gripcomfort.post.regions import LOADED_KPA  # noqa: E402
 
 CMAP = plt.get_cmap("jet")        # the paper's pressure maps use a rainbow scale
 UNLOADED = (0.9, 0.9, 0.9, 1.0)
 SKIN = np.array([0.93, 0.78, 0.66])
 OBJECT = np.array([0.55, 0.6, 0.7])
-LOADED_KPA = 0.5                  # post.regions' threshold of a loaded node
 
 
 def _edges(tris):

@@ -81,14 +81,11 @@ def summary(model, run, mode, **extra):
         from .contact import contact_pressure
         p = contact_pressure(model.contact, state.contact)
         out["max_contact_pressure_kpa"] = float(gpa_to_kpa(p.max(initial=0.0)))
-        per = interface_arrays(model.contact, state.contact)
         out["interfaces"] = [
-            {"name": str(name), "self_contact": bool(own),
-             "normal_force_n": kn_to_n(float(f.sum())),
-             "max_penetration_mm": float(q.max(initial=0.0))}
-            for name, own, f, q in zip(per["interface_names"], per["interface_self"],
-                                       per["interface_node_force"],
-                                       per["interface_node_penetration"])]
+            {"name": itf.name, "self_contact": bool(getattr(itf, "self_contact", False)),
+             "normal_force_n": kn_to_n(float(st.fn.sum())),
+             "max_penetration_mm": float(st.pen.max(initial=0.0))}
+            for itf, st in zip(model.contact.interfaces, state.contact.interfaces)]
     out.update(extra)
     return out
 
