@@ -30,6 +30,10 @@ PARAMETERS = {
     # "pregrasp": the hand re-posed, stress-free, round the handle (hand/pregrasp.py); "flat":
     # the flat-meshed hand, which the torques do not close round a cylinder (issue 8)
     "start_posture": "pregrasp",
+    # How the pre-grasp search places the thumb (hand/pregrasp.py): "rest" by where its tip lies
+    # in the pre-grasp posture; "loaded" by where the torques take it, the metacarpal's roll
+    # searched too (more thumbs at their position and on the handle, fewer cases converge)
+    "thumb_search": "rest",
     # Per-digit factors on every joint torque of that digit (the thumb's includes its CM), and an
     # extra factor on the two thumb CM torques (gripcomfort.torques.condition_torques).
     "torque_scale_thumb": 1.0,
@@ -54,6 +58,7 @@ FRACTIONS = ("moment_arm_fraction",)                         # 0 < value < 1
 ZERO_ALLOWED = ("friction_object", "friction_skin", "sensor_averaging_mm")
 FAT_MODELS = ("two_term_kpa", "printed")
 START_POSTURES = ("flat", "pregrasp")
+THUMB_SEARCHES = ("rest", "loaded")   # how hand/pregrasp.py places the thumb
 MAX_TOML_BYTES = 2**20  # matrix and model files are a few kB
 MAX_CASES = 100_000  # cases one matrix may cross (the paper's has 60)
 
@@ -307,6 +312,9 @@ def _check_parameters(params, fail):
     if params["start_posture"] not in START_POSTURES:
         fail(f"start_posture: unknown {params['start_posture']!r}; expected one of "
              f"{', '.join(START_POSTURES)}", "start_posture")
+    if params["thumb_search"] not in THUMB_SEARCHES:
+        fail(f"thumb_search: unknown {params['thumb_search']!r}; expected one of "
+             f"{', '.join(THUMB_SEARCHES)}", "thumb_search")
     if not isinstance(params["fat_model"], str) or params["fat_model"] not in FAT_MODELS:
         fail(f"fat_model: unknown {params['fat_model']!r}; expected one of "
              f"{', '.join(FAT_MODELS)}", "fat_model")

@@ -3,6 +3,12 @@
 Angles are in degrees per joint name (skeleton.Joint.name); the thumb CM has two, keyed
 "thumb_cm_y" and "thumb_cm_z". Positive = flexion for the fingers and thumb MCP/IP, palmar
 abduction (y) and adduction toward the fingers (z) for the thumb CM (see skeleton.py).
+
+One more key is a pose angle only: "thumb_cm_roll" turns the thumb metacarpal about its own
+axis, positive turning its pad from ulnar-palmar toward the fingertips (the pronation that comes
+with opposition). The CM's universal joint has no such axis, so in a grasp the roll is what the
+re-posed reference (hand/pregrasp.py) holds; the joint's second axis and the MCP and IP axes turn
+with the bone.
 """
 
 import numpy as np
@@ -52,7 +58,8 @@ def _angle_keys(joint):
 def bone_transforms(joints, bones, angles):
     """World rotation R and translation t per bone (x' = R x + t) for joint angles (deg).
 
-    Angles are clipped to the joint limits. Carpals stay fixed.
+    Angles are clipped to the joint limits. Carpals stay fixed. "<universal joint>_roll" turns
+    its child about the child bone's rest axis (frame x) first.
     """
     by_child = {j.child: j for j in joints}
     R = {"carpals": np.eye(3)}
@@ -68,6 +75,9 @@ def bone_transforms(joints, bones, angles):
         for axis, key, (lo, hi) in zip(j.axes, _angle_keys(j), j.limits_deg):
             ang = float(np.clip(angles.get(key, 0.0), lo, hi))
             Rl = Rl @ _rot(axis, ang)
+        roll = angles.get(f"{j.name}_roll", 0.0)
+        if roll and len(j.axes) == 2:
+            Rl = Rl @ _rot(j.frame[0], roll)
         # rotate about the joint centre c (in the parent's frame): x -> c + Rl (x - c)
         c = j.centre
         R[b] = Rp @ Rl

@@ -27,10 +27,12 @@ the bones), then an untangling (Escobar et al. 2003) of the few fat elements it 
 """
 
 from dataclasses import replace
+from itertools import product
 
 import numpy as np
 from numba import njit
 
+from gripcomfort.conditions import THUMB_SEARCHES
 from gripcomfort.hand.mesh import tet_rates, tet_volumes
 from gripcomfort.hand.posture import (THUMB_POSITIONS, blend, blend_weights, bone_transforms,
                                      linear_blend)
@@ -46,6 +48,13 @@ TOUCH_MM = 0.5        # the crease (and the thumb base) may come this close to t
 THUMB_GRID_Y = tuple(np.arange(0.0, 40.1, 10.0))
 THUMB_GRID_Z = tuple(np.arange(-20.0, 50.1, 5.0))
 U_MARGIN = 0.1        # the thumb aims this far inside its position's range of u
+# thumb_search = "loaded" (conditions.PARAMETERS): metacarpal rolls searched too (deg, see
+# hand/posture.py), and each posture judged where the torques take it: the CM lifted palmar by
+# up to LOAD_CM_Y_DEG (T_y > 0 at every position), the MCP and IP flexed to their anatomical
+# limits, each until the thumb's phalanges touch. A free thumb's CM y turned 11-16 deg in the
+# 8 mm matrix; its MCP and IP went to their limits.
+THUMB_GRID_ROLL = (0.0, 20.0, 40.0)
+LOAD_CM_Y_DEG = 15.0
 # Flexion caps of the search (deg): short of the anatomical limits, where a real grip stops.
 CAPS = {"mcp": 70.0, "pip": 80.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
 MIN_VOLUME_RATIO = 0.01  # the untangling aims at this share of each element's rest volume
@@ -283,12 +292,12 @@ def _descendants(joints, bone):
     return [bone] + [d for k in kids for d in _descendants(joints, k)]
 
 
-def pregrasp_angles(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
+def pregrasp_angles(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, search="rest"):
     """Joint angles (deg) of the pre-grasp posture: the best of `pregrasp_candidates`."""
-    return pregrasp_candidates(model, cylinder, thumb, gap_mm, weights)[0]
+    return pregrasp_candidates(model, cylinder, thumb, gap_mm, weights, search)[0]
 
 
-def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
+def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, search="rest"):
     """Joint angles (deg) of pre-grasp postures for a placed cylinder and a thumb position,
     best first (they differ in the thumb).
 
@@ -296,42 +305,55 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
     stays `gap_mm` clear of the cylinder — except the skin within `CREASE_MM` of the joint, the
     flexion crease, which is allowed to come to `TOUCH_MM` (it is what presses on a handle) — up
     to `CAPS`. Thumb: over a grid of CM angles, MCP and IP closed the same way against the
-    cylinder, the posed fingers and the palm; of the postures that stay clear, the ones whose
-    tip lies nearest the range across the fingers that `post.sanity` names the position (its u
-    nearest `THUMB_U`), then the one whose pad is nearest the gap.
+    cylinder, the posed fingers and the palm. Of the postures that stay clear:
+
+    - search "rest": the ones whose tip lies nearest the range across the fingers that
+      `post.sanity` names the position (its u nearest `THUMB_U`), then the one whose pad is
+      nearest the gap;
+    - search "loaded" (metacarpal rolls `THUMB_GRID_ROLL` searched too): judged at the posture
+      the torques drive it to (`LOAD_CM_Y_DEG`): the ones whose u there is in range, of those
+      the ones that get there by touching something (a thumb that touches nothing swings on
+      to its limits), then the least roll, then the pad nearest the gap; then the others, those
+      that touch first, nearest the range first.
     """
     from scipy.spatial import cKDTree
 
+    from gripcomfort.hand.posture import _angle_keys
     from gripcomfort.post.sanity import THUMB_U, thumb_u
 
     if thumb not in THUMB_POSITIONS:
         raise ValueError(f"thumb position {thumb!r}: expected one of {', '.join(THUMB_POSITIONS)}")
+    if search not in THUMB_SEARCHES:
+        raise ValueError(f"thumb search {search!r}: expected one of {', '.join(THUMB_SEARCHES)}")
     w = blend_weights(model) if weights is None else weights
     skin = np.unique(model.skin_tris)
     owner = np.argmax(w[skin], axis=1)             # the bone each skin node follows most
     bone_index = {b: k for k, b in enumerate(model.bones)}
-    by_name = {j.name: j for j in model.joints}
+    joint_of = {key: j for j in model.joints for key in _angle_keys(j)}
+    upper = {key: lim[1] for j in model.joints for key, lim in zip(_angle_keys(j), j.limits_deg)}
 
-    def moved_skin(joint_name):
-        bones = [bone_index[b] for b in _descendants(model.joints, by_name[joint_name].child)]
+    def moved_skin(key):
+        bones = [bone_index[b] for b in _descendants(model.joints, joint_of[key].child)]
         return skin[np.isin(owner, bones)]
 
     def pose_of(nodes, angles):
         R, t = bone_transforms(model.joints, model.bones, angles)
         return linear_blend(model.node_x[nodes], w[nodes], model.bones, R, t)
 
-    def close(angles, key, nodes, cap, clearance):
-        """Flex `key` in steps up to `cap` while every node far from the joint keeps `gap_mm`
-        and every crease node `TOUCH_MM`."""
-        j = by_name[key]
-        far = np.linalg.norm(model.node_x[nodes] - j.centre, axis=1) > CREASE_MM
+    def close(angles, key, nodes, cap, clearance, gap=gap_mm):
+        """Flex `key` in steps up to `cap` while every node far from the joint keeps `gap` and
+        every crease node `TOUCH_MM`; True if something stopped it short of `cap`."""
+        far = np.linalg.norm(model.node_x[nodes] - joint_of[key].centre, axis=1) > CREASE_MM
         a = angles.get(key, 0.0)
+        stopped = False
         while a + STEP_DEG <= cap:
             c = clearance(pose_of(nodes, dict(angles, **{key: a + STEP_DEG})))
-            if c.min() < TOUCH_MM or (far.any() and c[far].min() < gap_mm):
+            if c.min() < TOUCH_MM or (far.any() and c[far].min() < gap):
+                stopped = True
                 break
             a += STEP_DEG
         angles[key] = a
+        return stopped
 
     def to_object(x):
         return cylinder_clearance(x, cylinder)
@@ -345,7 +367,7 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
     # (its metacarpal's skin joins the palm's)
     fingers = np.concatenate([moved_skin(f"{f}_mcp") for f in FINGERS])
     tree = cKDTree(pose_of(fingers, angles))
-    thumb_nodes = moved_skin("thumb_cm")
+    thumb_nodes = moved_skin("thumb_cm_y")
     phalanges = moved_skin("thumb_mcp")
     metacarpal = np.setdiff1d(thumb_nodes, phalanges)
     others = np.setdiff1d(skin, thumb_nodes)
@@ -360,26 +382,46 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None):
     def to_all(x):
         return np.minimum(to_object(x), hand_tree.query(x)[0])
 
+    def u_of(trial):
+        x = model.node_x.copy()
+        x[thumb_nodes] = pose_of(thumb_nodes, trial)
+        x[fingers] = tree.data
+        return thumb_u(x, tris, region)
+
+    def loaded(trial):
+        """→ (u, touched) of the thumb where its torques drive `trial` (see docstring)."""
+        a = dict(trial)
+        touched = close(a, "thumb_cm_y", phalanges,
+                        min(upper["thumb_cm_y"], a["thumb_cm_y"] + LOAD_CM_Y_DEG), to_all, TOUCH_MM)
+        for j in ("thumb_mcp", "thumb_ip"):
+            touched |= close(a, j, moved_skin(j), upper[j], to_all, TOUCH_MM)
+        return u_of(a), touched
+
     # the range of u that post.sanity names this position: halfway to the neighbouring ones
     u_all = sorted(THUMB_U.values())
     k = u_all.index(THUMB_U[thumb])
     lo = (u_all[k - 1] + u_all[k]) / 2 + U_MARGIN if k > 0 else -np.inf
     hi = (u_all[k] + u_all[k + 1]) / 2 - U_MARGIN if k + 1 < len(u_all) else np.inf
+    rolls = THUMB_GRID_ROLL if search == "loaded" else (0.0,)
     found = []
-    for cy in THUMB_GRID_Y:
-        for cz in THUMB_GRID_Z:
-            trial = dict(angles, thumb_cm_y=float(cy), thumb_cm_z=float(cz))
-            if (to_fingers(pose_of(metacarpal, trial)).min() < TOUCH_MM
-                    or to_all(pose_of(phalanges, trial)).min() < TOUCH_MM):
-                continue
-            for j in ("thumb_mcp", "thumb_ip"):
-                close(trial, j, moved_skin(j), CAPS[j], to_all)
-            x = model.node_x.copy()
-            x[thumb_nodes] = pose_of(thumb_nodes, trial)
-            x[fingers] = tree.data
-            u = thumb_u(x, tris, region)
-            score = (max(lo - u, u - hi, 0.0), abs(to_all(x[tip]).min() - gap_mm))
-            found.append((score, len(found), trial))
+    for cy, cz, roll in product(THUMB_GRID_Y, THUMB_GRID_Z, rolls):
+        trial = dict(angles, thumb_cm_y=float(cy), thumb_cm_z=float(cz))
+        if roll:
+            trial["thumb_cm_roll"] = float(roll)
+        if (to_fingers(pose_of(metacarpal, trial)).min() < TOUCH_MM
+                or to_all(pose_of(phalanges, trial)).min() < TOUCH_MM):
+            continue
+        for j in ("thumb_mcp", "thumb_ip"):
+            close(trial, j, moved_skin(j), CAPS[j], to_all)
+        pad = abs(to_all(pose_of(tip, trial)).min() - gap_mm)
+        if search == "rest":
+            u = u_of(trial)
+            score = (max(lo - u, u - hi, 0.0), pad)
+        else:
+            u, touched = loaded(trial)
+            miss = max(lo - u, u - hi, 0.0)
+            score = (miss > 0, not touched, miss, abs(roll), pad)
+        found.append((score, len(found), trial))
     if not found:
         raise ValueError("no thumb posture clears the object and the fingers")
     return [trial for _, _, trial in sorted(found)]

@@ -29,12 +29,12 @@ WRAP = pytest.mark.xfail(reason="the FE hand does not yet wrap the cylinder (iss
 MESH_MM = 8.0
 
 
-def _solve(tmp_path_factory, **overrides):
+def _solve(tmp_path_factory, case=CASE, **overrides):
     from gripcomfort.solver.from_deck import solve_deck
 
     out = tmp_path_factory.mktemp("grasp")
     m = Matrix.load(overrides={"mesh_size_mm": MESH_MM, **overrides})
-    [(cond, files)] = render_matrix(m, out, [CASE])
+    [(cond, files)] = render_matrix(m, out, [case])
     _, summary = solve_deck(files.starter, files.directory, increments=10, max_steps=150_000)
     checks = sanity.grasp_sanity(files.directory, files.starter, MESH_MM, cond.thumb)
     checks["converged"], checks["failure"] = summary["converged"], summary["failure"]
@@ -75,6 +75,20 @@ def test_pregrasp_penetration(pregrasp):
 def test_pregrasp_pressures_physiological(pregrasp):
     lo, hi = pregrasp["mean_kpa_range"]
     assert 5.0 <= lo and hi <= 200.0 and pregrasp["peak_kpa"] < 300.0, pregrasp
+
+
+@pytest.fixture(scope="module")
+def loaded(tmp_path_factory):
+    """The thumb placed by where the torques take it (thumb_search=loaded), 40 mm handle, thumb
+    between index and middle: the rest search's posture ends over the middle finger (u -0.31 in
+    the 8 mm matrix), the loaded search's between them with the thumb pad on the handle."""
+    return _solve(tmp_path_factory, "D40-p50-M1-index_middle", thumb_search="loaded")
+
+
+def test_loaded_thumb_search_holds_the_thumb_at_its_position(loaded):
+    assert loaded["converged"], loaded["failure"]
+    assert loaded["thumb_position"] == "index_middle", loaded["thumb_u"]
+    assert loaded["distal_contact"] == {k: True for k in sanity.DISTAL_REGIONS}, loaded
 
 
 def test_flat_converges(flat):

@@ -107,3 +107,14 @@ def test_untangle_energy_gradient_matches_finite_differences():
             fd[i, k] = (ep - em) / (2 * h)
     assert (np.linalg.det(np.stack([x[tets[:, k]] - x[tets[:, 0]] for k in (1, 2, 3)], axis=2)) < 0).any()
     assert np.abs(g - fd).max() < 1e-5 * np.abs(fd).max()
+
+
+def test_unknown_thumb_search_is_refused():
+    from gripcomfort import InputError
+    from gripcomfort.conditions import Matrix
+    from gripcomfort.hand.pregrasp import pregrasp_candidates
+    with pytest.raises(InputError, match="thumb_search: unknown 'final'; expected one of rest, "
+                                         "loaded"):
+        Matrix.load(overrides={"thumb_search": "final"})
+    with pytest.raises(ValueError, match="thumb search 'final'"):
+        pregrasp_candidates(None, None, "index", search="final")
