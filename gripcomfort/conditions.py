@@ -32,7 +32,7 @@ PARAMETERS = {
     "start_posture": "pregrasp",
     # How the pre-grasp search places the thumb (hand/pregrasp.py): "rest" by where its tip lies
     # in the pre-grasp posture; "loaded" by where the torques take it, the metacarpal's roll
-    # searched too (more thumbs at their position and on the handle, fewer cases converge)
+    # searched too (more thumbs at their position and on the handle; at 8 mm 57 of 60 converge)
     "thumb_search": "rest",
     # Per-digit factors on every joint torque of that digit (the thumb's includes its CM), and an
     # extra factor on the two thumb CM torques (gripcomfort.torques.condition_torques).
