@@ -373,6 +373,7 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
     others = np.setdiff1d(skin, thumb_nodes)
     hand_tree = cKDTree(pose_of(others, angles))
     tip = moved_skin("thumb_ip")
+    flexed = {"thumb_mcp": phalanges, "thumb_ip": tip}     # the skin each thumb flexion moves
     tris = np.asarray(model.skin_tris)
     region = np.asarray(model.skin_region)
 
@@ -393,8 +394,8 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
         a = dict(trial)
         touched = close(a, "thumb_cm_y", phalanges,
                         min(upper["thumb_cm_y"], a["thumb_cm_y"] + LOAD_CM_Y_DEG), to_all, TOUCH_MM)
-        for j in ("thumb_mcp", "thumb_ip"):
-            touched |= close(a, j, moved_skin(j), upper[j], to_all, TOUCH_MM)
+        for j, nodes in flexed.items():
+            touched |= close(a, j, nodes, upper[j], to_all, TOUCH_MM)
         return u_of(a), touched
 
     # the range of u that post.sanity names this position: halfway to the neighbouring ones
@@ -411,8 +412,8 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
         if (to_fingers(pose_of(metacarpal, trial)).min() < TOUCH_MM
                 or to_all(pose_of(phalanges, trial)).min() < TOUCH_MM):
             continue
-        for j in ("thumb_mcp", "thumb_ip"):
-            close(trial, j, moved_skin(j), CAPS[j], to_all)
+        for j, nodes in flexed.items():
+            close(trial, j, nodes, CAPS[j], to_all)
         pad = abs(to_all(pose_of(tip, trial)).min() - gap_mm)
         if search == "rest":
             u = u_of(trial)
