@@ -223,13 +223,11 @@ def solve_payload(payload):
                        steps=summary["steps"], wall_s=summary["wall_s"],
                        ke_ratio=summary["ke_ratio"], residual=summary["residual"],
                        max_penetration_mm=summary.get("max_penetration_mm"))
-            post = post_case(files, payload["row"]["sensor_averaging_mm"])
-            row.update(post)
-            if any(post[f"p{r}_area_mm2"] for r in REGIONS) or _has_regions(files):
-                row.update(_sanity_columns(files, payload["row"]))
-                if payload.get("flat"):
-                    (Path(tmp) / "flat.npz").write_bytes(payload["flat"])
-                    row["figure_failure"] = case_figures(files, Path(tmp) / "flat.npz")
+            flat = None
+            if payload.get("flat"):
+                flat = Path(tmp) / "flat.npz"
+                flat.write_bytes(payload["flat"])
+            row.update(post_solved(files, payload["row"], flat))
         except Exception as exc:  # a failed case never sinks the others
             row["converged"] = False
             row["failure"] = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
@@ -238,24 +236,6 @@ def solve_payload(payload):
                    if (case_dir / n).is_file()}
     row["wall_s"] = row.get("wall_s") or round(time.perf_counter() - t0, 3)
     return {"row": row, "outputs": outputs}
-
-
-def _sanity_columns(files, keys):
-    """Issue 8's physical sanity of a solved grasp, as flat dataset columns (post/sanity.py)."""
-    from gripcomfort.post.sanity import grasp_sanity
-
-    s = grasp_sanity(files.directory, files.starter, keys["mesh_size_mm"], keys["thumb"])
-    return {"sanity_ok": s["ok"], "distal_contacts": int(sum(s["distal_contact"].values())),
-            "thumb_position_found": s["thumb_position"], "thumb_ok": s["thumb_ok"],
-            "penetration_ok": s["penetration_ok"], "max_penetration_mm": s["max_penetration_mm"],
-            "contact_nodes": s["contact_nodes"],
-            "peak_kpa": s["peak_kpa"]}
-
-
-def _has_regions(files):
-    from gripcomfort.deck import read
-
-    return any(c.title.startswith("REGION_") for c in read(files.starter).find("/SURF/SEG"))
 
 
 def land(files, result):
@@ -276,51 +256,49 @@ def run_case(cond, files, dynamic=False):
     return land(files, solve_payload(case_payload(cond, files, dynamic)))
 
 
-def post_case(files, averaging_mm=0.0):
-    """Region pressures of a solved case from its result.npz and the deck's REGION surfaces,
-    nodal pressure averaged over a sensor cell of radius `averaging_mm` first (0: none)."""
-    from gripcomfort.deck import read
-    from gripcomfort.post.regions import deck_region_triangles, object_contact, region_pressures
+def post_solved(files, keys, flat=None):
+    """A solved case's dataset columns: region pressures (nodal pressure averaged over a sensor
+    cell of radius keys["sensor_averaging_mm"] first; 0: none) and, for a hand with the region
+    map, issue 8's sanity checks (post/sanity.py) and the figures (`flat`: the flat hand's npz,
+    None or missing for none). The deck and the result are read once."""
+    from gripcomfort.post.regions import read_solved
+    from gripcomfort.post.sanity import grasp_sanity
 
-    deck = read(files.starter)
-    res = np.load(files.directory / "result.npz")
-    index = {int(i): k for k, i in enumerate(deck.node_ids)}
-    tris, tri_region = deck_region_triangles(deck, index)
-    force, _ = object_contact(res)
-    stats = region_pressures(res["node_x"], force, tris, tri_region, averaging_mm=averaging_mm)
-    row = {f"p{r}_kpa": stats[r]["mean_kpa"] for r in REGIONS}
-    row.update({f"p{r}_peak_kpa": stats[r]["peak_kpa"] for r in REGIONS})
-    row.update({f"p{r}_area_mm2": stats[r]["contact_area_mm2"] for r in REGIONS})
-    row["total_normal_force_n"] = sum(v["force_n"] for v in stats.values())
+    case = read_solved(files.directory, files.starter)
+    row = case.region_row(float(keys.get("sensor_averaging_mm") or 0.0))
+    if not case.has_regions:
+        return row
+    s = grasp_sanity(case, keys["mesh_size_mm"], keys["thumb"])
+    row.update({"sanity_ok": s["ok"], "distal_contacts": int(sum(s["distal_contact"].values())),
+                "thumb_position_found": s["thumb_position"], "thumb_ok": s["thumb_ok"],
+                "penetration_ok": s["penetration_ok"],
+                "max_penetration_mm": s["max_penetration_mm"],
+                "contact_nodes": s["contact_nodes"], "peak_kpa": s["peak_kpa"]})
+    if flat is not None and Path(flat).is_file():
+        row["figure_failure"] = case_figures(case, files.case_id, flat)
     return row
 
 
-def case_figures(files, flat_path):
+def case_figures(case, case_id, flat_path):
     """pressure_map.png (the unrolled palm, like the paper's Figure 13) and posture.png (like
-    its Figure 9) of a solved case; returns "" or why they could not be drawn (a figure never
-    fails its case)."""
+    its Figure 9) of a solved case (`post.regions.SolvedCase`); returns "" or why they could
+    not be drawn (a figure never fails its case)."""
     try:
-        from gripcomfort.deck import read
-        from gripcomfort.post.regions import (deck_region_triangles, nodal_pressure_kpa,
-                                              object_contact)
+        from gripcomfort.post.regions import nodal_pressure_kpa
         from gripcomfort.report.case_figures import posture, pressure_map
 
-        deck = read(files.starter)
-        res = np.load(files.directory / "result.npz")
-        index = {int(i): k for k, i in enumerate(deck.node_ids)}
-        take = np.vectorize(index.__getitem__, otypes=[np.int64])
-        skin, tri_region = deck_region_triangles(deck, index)          # the whole skin
-        obj = [c for c in deck.find("/SURF/SEG") if c.title == "OBJECT_SURFACE"]
-        obj_tris = take(np.array([it[1:4] for it in obj[0].items], np.int64))
+        res = case.res
+        obj = [c for c in case.deck.find("/SURF/SEG") if c.title == "OBJECT_SURFACE"]
+        obj_tris = case.node_rows([it[1:4] for it in obj[0].items])
         flat = np.load(flat_path)
         x0 = res["node_x"] - res["node_u"]
-        x0[take(flat["node_ids"])] = flat["node_x"]
-        force, _ = object_contact(res)
-        p = nodal_pressure_kpa(res["node_x"], force, skin)
-        title = (f"{files.case_id}: {1e3 * force.sum():.0f} N on the object, "
+        x0[case.node_rows(flat["node_ids"])] = flat["node_x"]
+        p = nodal_pressure_kpa(res["node_x"], case.force, case.tris)
+        title = (f"{case_id}: {1e3 * case.force.sum():.0f} N on the object, "
                  f"largest nodal pressure {p.max():.0f} kPa")
-        pressure_map(x0, skin, tri_region, p, files.directory / "pressure_map.png", title)
-        posture(res["node_x"], skin, obj_tris, p, files.directory / "posture.png", title)
+        pressure_map(x0, case.tris, case.tri_region, p, case.directory / "pressure_map.png",
+                     title)
+        posture(res["node_x"], case.tris, obj_tris, p, case.directory / "posture.png", title)
         return ""
     except Exception as exc:  # noqa: BLE001 - a missing figure is reported, not fatal
         return f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
@@ -385,12 +363,8 @@ def post_results(out_dir, progress=print):
         starter = d / f"{row['case']}_0000.rad"
         if row.get("converged") and (d / "result.npz").is_file():
             files = CaseFiles(row["case"], d, starter, d / f"{row['case']}_0001.rad", starter)
-            row.update(post_case(files, float(row.get("sensor_averaging_mm") or 0.0)))
-            if _has_regions(files):
-                row.update(_sanity_columns(files, row))
-                flat = flat_hand_path(out_dir, row["hand"], row["mesh_size_mm"])
-                if flat.is_file():
-                    row["figure_failure"] = case_figures(files, flat)
+            row.update(post_solved(files, row, flat_hand_path(out_dir, row["hand"],
+                                                              row["mesh_size_mm"])))
             write_json(row_path, row)
         rows.append(row)
     if not rows:
@@ -496,8 +470,9 @@ def _finished_row(files):
 
 def _report(progress, k, n, row):
     state = "converged" if row.get("converged") else f"FAILED ({row.get('failure')})"
-    progress(f"[{k}/{n}] {row['case']}: {state}, {row.get('steps')} steps, "
-             f"{row.get('wall_s')} s")
+    wall = row.get("wall_s")
+    wall = f"{wall:.1f}" if isinstance(wall, (int, float)) else wall
+    progress(f"[{k}/{n}] {row['case']}: {state}, {row.get('steps')} steps, {wall} s")
 
 
 def score_dataset(df):

@@ -151,12 +151,14 @@ class PipelineSimulator:
     def _repost(self, solved, averaging_mm, solve_dir, own_dir):
         """The solved dataset's rows with the region pressures of the sensor averaging."""
         from gripcomfort.pipeline import score_dataset
+        from gripcomfort.post.regions import read_solved
 
         rows = []
         for row in pd.read_csv(solved).to_dict("records"):
             d = solve_dir / "cases" / row["case"]
             if _true(row.get("converged")) and (d / "result.npz").is_file():
-                row.update(post_case(d, row["case"], averaging_mm))
+                case = read_solved(d, d / f"{row['case']}_0000.rad")
+                row.update(case.region_row(averaging_mm))
             rows.append(row)
         path = own_dir / "dataset.csv"
         write_text(path, score_dataset(pd.DataFrame(rows)).to_csv(index=False))
@@ -174,26 +176,6 @@ class PipelineSimulator:
 def _true(value):
     """A dataset's `converged` cell (bool, or its CSV spelling) as a bool."""
     return str(value).strip().lower() in ("true", "1", "1.0", "yes")
-
-
-def post_case(case_dir, case_id, averaging_mm):
-    """Region pressures of a solved case with the sensor averaging radius (pipeline.post_case
-    with `averaging_mm`; the pipeline's own post does not take the radius yet)."""
-    from gripcomfort.deck import read
-    from gripcomfort.post.regions import deck_region_triangles, object_contact, region_pressures
-
-    case_dir = Path(case_dir)
-    deck = read(case_dir / f"{case_id}_0000.rad")
-    res = np.load(case_dir / "result.npz")
-    index = {int(i): k for k, i in enumerate(deck.node_ids)}
-    tris, tri_region = deck_region_triangles(deck, index)
-    stats = region_pressures(res["node_x"], object_contact(res)[0], tris, tri_region,
-                             averaging_mm=float(averaging_mm))
-    row = {f"p{r}_kpa": s["mean_kpa"] for r, s in stats.items()}
-    row.update({f"p{r}_peak_kpa": s["peak_kpa"] for r, s in stats.items()})
-    row.update({f"p{r}_area_mm2": s["contact_area_mm2"] for r, s in stats.items()})
-    row["total_normal_force_n"] = sum(s["force_n"] for s in stats.values())
-    return row
 
 
 def diagnose_matrix(measured, matrix, out_dir, *, resimulate=False, candidates=None,

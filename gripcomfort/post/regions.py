@@ -19,6 +19,9 @@ on the triangles that face the same way (so that the far side of a finger does n
 sensor pressure × tributary area). A uniform pressure is left as it is; 0 = off.
 """
 
+from dataclasses import dataclass
+from pathlib import Path
+
 import numpy as np
 
 from gripcomfort.units import gpa_to_kpa, kn_to_n, kpa_to_gpa
@@ -210,3 +213,55 @@ def deck_region_triangles(deck, node_index):
     ids = np.array(tris, dtype=np.int64).reshape(-1, 3)
     index = np.vectorize(node_index.__getitem__, otypes=[np.int64])
     return (index(ids) if len(ids) else ids), np.array(region, dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class SolvedCase:
+    """One solved case, read once for its post-processing, sanity checks and figures: the
+    directory, the starter deck, result.npz's arrays, the skin triangles (node rows) with their
+    region (`deck_region_triangles`), and the nodal force (kN) and penetration (mm) of contact
+    with the object (`object_contact`)."""
+
+    directory: Path
+    deck: object
+    res: dict
+    tris: np.ndarray
+    tri_region: np.ndarray
+    force: np.ndarray
+    penetration: np.ndarray
+
+    @property
+    def has_regions(self):
+        return bool((self.tri_region > 0).any())
+
+    def node_rows(self, ids):
+        """Rows of the result arrays for deck node ids."""
+        index = {int(i): k for k, i in enumerate(self.res["node_ids"])}
+        return np.vectorize(index.__getitem__, otypes=[np.int64])(np.asarray(ids, np.int64))
+
+    def region_row(self, averaging_mm=0.0):
+        """The dataset columns of the region statistics (`region_pressures`):
+        p{r}_kpa, p{r}_peak_kpa, p{r}_area_mm2 for every region, total_normal_force_n."""
+        stats = region_pressures(self.res["node_x"], self.force, self.tris, self.tri_region,
+                                 averaging_mm=float(averaging_mm))
+        row = {f"p{r}_kpa": s["mean_kpa"] for r, s in stats.items()}
+        row.update({f"p{r}_peak_kpa": s["peak_kpa"] for r, s in stats.items()})
+        row.update({f"p{r}_area_mm2": s["contact_area_mm2"] for r, s in stats.items()})
+        row["total_normal_force_n"] = sum(s["force_n"] for s in stats.values())
+        return row
+
+
+def read_solved(case_dir, starter):
+    """`SolvedCase` of a case directory (result.npz) and its starter deck."""
+    from gripcomfort.deck import read
+
+    case_dir = Path(case_dir)
+    deck = read(starter)
+    with np.load(case_dir / "result.npz") as npz:
+        res = {k: npz[k] for k in npz.files}
+    if "node_ids" not in res:
+        res["node_ids"] = np.asarray(deck.node_ids)
+    index = {int(i): k for k, i in enumerate(res["node_ids"])}
+    tris, tri_region = deck_region_triangles(deck, index)
+    force, pen = object_contact(res)
+    return SolvedCase(case_dir, deck, res, tris, tri_region, force, pen)

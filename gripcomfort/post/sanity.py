@@ -1,7 +1,8 @@
 """Physical sanity of a solved grasp (issue 8): is it a power grip the paper would recognise?
 
-From a case's result.npz (final node positions, nodal normal contact force, penetration), its
-summary.json (ke/ie) and its starter deck (REGION_xx skin surfaces, object nodes):
+From a solved case (`post.regions.read_solved`: result.npz's final node positions, nodal normal
+contact force and penetration, the starter deck's REGION_xx skin surfaces) and its summary.json
+(ke/ie):
 
 - ``distal_contact``: each finger's distal phalanx (regions 1 thumb, 3 index, 6 middle, 9 ring,
   12 little) carries contact force: the hand closed around the object;
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gripcomfort.post.regions import deck_region_triangles, object_contact, region_pressures
+from gripcomfort.post.regions import region_pressures
 
 DISTAL_REGIONS = {"thumb": 1, "index": 3, "middle": 6, "ring": 9, "little": 12}
 FINGER_REGIONS = {"index": (3, 4, 5), "middle": (6, 7, 8)}
@@ -42,25 +43,17 @@ def thumb_u(node_x, tris, reg):
     return float((s_t - s_m) / (s_i - s_m))
 
 
-def grasp_sanity(case_dir, starter, mesh_size_mm, thumb=None):
-    """The sanity checks of one solved case → dict (JSON-ready); ``ok`` is all of them."""
-    from gripcomfort.deck import read
-
-    case_dir = Path(case_dir)
-    deck = read(starter)
-    res = np.load(case_dir / "result.npz")
-    summary = json.loads((case_dir / "summary.json").read_text())
-    node_ids = np.asarray(res["node_ids"])
-    node_x = np.asarray(res["node_x"])
-    index = {int(i): k for k, i in enumerate(node_ids)}
-    tris, reg = deck_region_triangles(deck, index)
-    fn, node_pen = object_contact(res)
-    stats = region_pressures(node_x, fn, tris, reg)
+def grasp_sanity(case, mesh_size_mm, thumb=None):
+    """The sanity checks of one solved case (a `post.regions.SolvedCase`) → dict (JSON-ready);
+    ``ok`` is all of them."""
+    summary = json.loads((case.directory / "summary.json").read_text())
+    node_x, tris, reg = np.asarray(case.res["node_x"]), case.tris, case.tri_region
+    stats = region_pressures(node_x, case.force, tris, reg)
 
     touching = {name: bool(stats[r]["force_n"] > 0) for name, r in DISTAL_REGIONS.items()}
     u = thumb_u(node_x, tris, reg)
     position = min(THUMB_U, key=lambda p: abs(THUMB_U[p] - u))
-    pen = float(np.max(node_pen, initial=0.0))
+    pen = float(np.max(case.penetration, initial=0.0))
     ke = float(summary["ke_ratio"])
     loaded = {r: s for r, s in stats.items() if s["contact_area_mm2"] > 0}
     means = [s["mean_kpa"] for s in loaded.values()]
@@ -72,7 +65,7 @@ def grasp_sanity(case_dir, starter, mesh_size_mm, thumb=None):
         "thumb_u": u,
         "thumb_position": position,
         "thumb_ok": None if thumb is None else position == thumb,
-        "contact_nodes": int((fn > 0).sum()),
+        "contact_nodes": int((case.force > 0).sum()),
         "max_penetration_mm": pen,          # into the object (not skin into skin)
         "penetration_ok": pen < PENETRATION_FRACTION * float(mesh_size_mm),
         "ke_ratio": ke,

@@ -21,7 +21,7 @@ import pytest
 from gripcomfort.conditions import Matrix
 from gripcomfort.pipeline import render_matrix
 from gripcomfort.post import sanity
-from gripcomfort.post.regions import deck_region_triangles
+from gripcomfort.post.regions import deck_region_triangles, read_solved
 
 CASE = "D60-p50-M1-middle"
 WRAP = pytest.mark.xfail(reason="the FE hand does not yet wrap the cylinder (issue 8)",
@@ -36,7 +36,7 @@ def _solve(tmp_path_factory, case=CASE, **overrides):
     m = Matrix.load(overrides={"mesh_size_mm": MESH_MM, **overrides})
     [(cond, files)] = render_matrix(m, out, [case])
     _, summary = solve_deck(files.starter, files.directory, increments=10, max_steps=150_000)
-    checks = sanity.grasp_sanity(files.directory, files.starter, MESH_MM, cond.thumb)
+    checks = sanity.grasp_sanity(read_solved(files.directory, files.starter), MESH_MM, cond.thumb)
     checks["converged"], checks["failure"] = summary["converged"], summary["failure"]
     return checks
 
@@ -150,14 +150,14 @@ def _fake_result(tmp_path, loaded_regions, pressure_kpa):
 
 def test_sanity_fails_an_open_hand(tmp_path):
     out, starter = _fake_result(tmp_path, [], 0.0)
-    s = sanity.grasp_sanity(out, starter, 12.0)
+    s = sanity.grasp_sanity(read_solved(out, starter), 12.0)
     assert not s["distal_contact_ok"] and not s["pressure_ok"] and not s["ok"]
     assert s["penetration_ok"] and s["ke_ok"] and s["contact_nodes"] == 0
 
 
 def test_sanity_passes_loaded_distal_pads(tmp_path):
     out, starter = _fake_result(tmp_path, list(sanity.DISTAL_REGIONS.values()), 40.0)
-    s = sanity.grasp_sanity(out, starter, 12.0)
+    s = sanity.grasp_sanity(read_solved(out, starter), 12.0)
     assert s["distal_contact_ok"], s["distal_contact"]
     assert s["pressure_ok"] and s["peak_kpa"] < 300.0
     # region means of a uniform 40 kPa load are 40 kPa (border nodes share their force)
@@ -166,5 +166,5 @@ def test_sanity_passes_loaded_distal_pads(tmp_path):
 
 def test_sanity_flags_peaks_above_300_kpa(tmp_path):
     out, starter = _fake_result(tmp_path, list(sanity.DISTAL_REGIONS.values()), 400.0)
-    s = sanity.grasp_sanity(out, starter, 12.0)
+    s = sanity.grasp_sanity(read_solved(out, starter), 12.0)
     assert s["distal_contact_ok"] and not s["pressure_ok"] and not s["ok"]
