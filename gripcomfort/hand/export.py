@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from gripcomfort.io import atomic_path, write_json
-from gripcomfort.hand.regions import region_names
+from gripcomfort.hand.regions import region_label_points, region_names
 
 PART_IDS = {"skin": 1, "fat": 2, "bone": 3}
 PAPER_TABLE2 = {  # reference values printed beside ours, never our output
@@ -94,13 +94,9 @@ def write_png(model, path):
     fig, ax = plt.subplots(figsize=(7, 9), dpi=130)
     ax.add_collection(PolyCollection(uv, facecolors=colors, edgecolors=(0, 0, 0, 0.15),
                                      linewidths=0.2))
-    c = P.mean(axis=1)
-    for i in ids:
-        m = reg == i
-        if m.any():
-            pos = np.median(c[m], axis=0)
-            ax.text(-pos[1], pos[0], str(i), ha="center", va="center", fontsize=9,
-                    fontweight="bold", bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.8))
+    for i, pos in region_label_points(X, F, reg).items():
+        ax.text(-pos[1], pos[0], str(i), ha="center", va="center", fontsize=9,
+                fontweight="bold", bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.8))
     ax.set_xlim(uv[..., 0].min() - 5, uv[..., 0].max() + 5)
     ax.set_ylim(uv[..., 1].min() - 5, uv[..., 1].max() + 5)
     ax.set_aspect("equal")

@@ -196,7 +196,7 @@ def _pose_joint(joint, R, t, angles):
 
 def _repose(model, w, angles):
     """Blend + untangle in `POSE_STEPS` steps → (x, mask of the fat elements kept, share of
-    the posed fat volume dropped)."""
+    the posed fat volume dropped, count of skin nodes left in no solid: on the membrane alone)."""
     x = model.node_x
     for k in range(1, POSE_STEPS + 1):   # in steps: each untangling starts near its answer
         step = [{key: v * (k - i) / POSE_STEPS for key, v in angles.items()} for i in (0, 1)]
@@ -236,7 +236,7 @@ def _repose(model, w, angles):
         weak_note = f" and leaves {len(weak)} node(s) without a solid" if len(weak) else ""
         raise ValueError(f"re-posing drops {(~keep).sum()} of {len(keep)} fat elements, "
                          f"{100 * lost:.2g} % of the fat volume" + weak_note)
-    return x, keep, lost
+    return x, keep, lost, int((skin & (count < 1)).sum())
 
 
 def posed(model, angles, weights=None, label=None):
@@ -254,7 +254,7 @@ def posed(model, angles, weights=None, label=None):
         angles = {key: v * (thumb if key.startswith("thumb") else fingers)
                   for key, v in wanted.items()}
         try:
-            x, keep, lost = _repose(model, w, angles)
+            x, keep, lost, membrane = _repose(model, w, angles)
             break
         except ValueError:
             if k == len(BACK_OFF) - 1:
@@ -263,11 +263,9 @@ def posed(model, angles, weights=None, label=None):
     fat_tets = model.fat_tets[keep]
     ratio = tet_volumes(x, fat_tets) / tet_volumes(model.node_x, fat_tets)
     joints = [_pose_joint(j, R, t, angles) for j in model.joints]
-    solids = np.zeros(len(x), bool)
-    solids[fat_tets.ravel()] = solids[model.bone_tets.ravel()] = True
     quality = dict(model.quality, pose_min_volume_ratio=float(ratio.min()),
                    pose_dropped_elements=int((~keep).sum()), pose_dropped_volume_share=lost,
-                   pose_membrane_nodes=int((~solids[np.unique(model.skin_tris)]).sum()))
+                   pose_membrane_nodes=membrane)
     return replace(model, node_x=x, fat_tets=fat_tets, joints=joints, quality=quality,
                    pose_label=label or "pose",
                    rest_angles={k: float(v) for k, v in angles.items()})

@@ -108,3 +108,11 @@ def assign_regions(skel, geom, X, F, rules=None):
 def region_names(rules=None):
     rules = rules or load_rules()
     return {r["id"]: r["name"] for r in rules["region"]}
+
+
+def region_label_points(X, F, region):
+    """{r: (3,)} where to write each region's number: the median of its faces' centres (a
+    point inside even a curved region)."""
+    c = np.asarray(X)[np.asarray(F)].mean(axis=1)
+    region = np.asarray(region)
+    return {int(r): np.median(c[region == r], axis=0) for r in np.unique(region[region > 0])}

@@ -17,6 +17,7 @@ from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 
+from gripcomfort.hand.regions import region_label_points  # noqa: E402
 from gripcomfort.io import atomic_path  # noqa: E402
 from gripcomfort.post.regions import LOADED_KPA  # noqa: E402
 
@@ -78,10 +79,8 @@ def pressure_map(flat_x, tris, tri_region, node_p_kpa, path, title="", vmax=None
                      norm=norm, shading="gouraud")
     border = region_borders(tris, tri_region)
     ax.add_collection(LineCollection(uv[border], colors="k", linewidths=0.7))
-    centre = flat_x[tris].mean(axis=1)
-    for r in np.unique(tri_region[tri_region > 0]):
-        u, v = np.median(-centre[tri_region == r, 1]), np.median(centre[tri_region == r, 0])
-        ax.text(u, v, str(r), ha="center", va="center", fontsize=8,
+    for r, pos in region_label_points(flat_x, tris, tri_region).items():
+        ax.text(-pos[1], pos[0], str(r), ha="center", va="center", fontsize=8,
                 bbox=dict(boxstyle="round,pad=0.12", fc="white", alpha=0.7, lw=0))
     ax.set_xlim(uv[tris, 0].min() - 5, uv[tris, 0].max() + 5)
     ax.set_ylim(uv[tris, 1].min() - 5, uv[tris, 1].max() + 5)
