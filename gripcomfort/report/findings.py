@@ -5,7 +5,8 @@ The paper's statements checked (its §3–4, Tables 7–8, Figures 11–12):
 1. Table 7's signs: every a1…a5 negative except a5 at 50 mm (+0.037).
 2. Figure 12: the 50th-percentile hand's scores are the lowest (mean comfort by hand).
 3. Figure 11: comfort falls as the diameter grows (mean comfort by diameter, 40 > 50 > 60).
-4. Steel-Dwass: no significant difference between thumb positions (every pair, p ≥ 0.05).
+4. Steel-Dwass: no significant difference between thumb positions (every pair, p ≥ 0.05);
+   with how many thumbs ended at their named position, when the dataset says (`thumb_ok`).
 
 Each finding is {"finding", "holds": True | False | None (cannot be tested), "detail"}.
 """
@@ -60,10 +61,17 @@ def paper_findings(result, dataset):
     tests = [c for cs in result.thumb_tests.values() for c in cs]
     significant = [f"{c.a} vs {c.b} (p = {c.p:.3f})" for c in tests if c.significant()]
     tested = [c for c in tests if np.isfinite(c.p)]
+    # the groups mean something only as far as the thumbs ended where their positions name
+    placed = ""
+    if "thumb_ok" in dataset.columns:
+        ok = dataset["thumb_ok"].map(lambda v: str(v).strip().lower() in ("true", "1", "1.0"))
+        placed = (f"; but the thumb ended at its named position in only {int(ok.sum())} of "
+                  f"{len(ok)} cases (post/sanity.py), so the groups differ less than their "
+                  "names say") if ok.sum() < len(ok) else ""
     out.append({"finding": "Steel-Dwass: no significant difference between thumb positions",
                 "holds": (not significant) if tested else None,
                 "detail": (f"{len(significant)} of {len(tested)} pairs significant at 0.05"
-                           + (f": {', '.join(significant)}" if significant else ""))
+                           + (f": {', '.join(significant)}" if significant else "") + placed)
                 if tested else "no pair could be tested"})
     return out
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from gripcomfort.io import write_text
 from gripcomfort.report import figures, findings, tables
+from gripcomfort.report.load_shares import load_shares
 from gripcomfort.stats.analysis import share_within_one_sd
 from gripcomfort.stats.dataset import diameter_key
 from gripcomfort.stats.paper import paper
@@ -59,6 +60,14 @@ def write_stats(result, dataset, out_dir, measured=None, model=None, source="dat
     lines += ["", "The paper found no significant difference (p < 0.05) between thumb positions "
               "at 60 mm nor between diameters.", ""]
     lines += findings.markdown(findings.paper_findings(result, dataset))
+    shares = load_shares(dataset)
+    if shares is not None:
+        paths += tables.write_table(out, "load_shares", *shares)
+        lines += ["## Where the force went: assumed by the torque estimate, and solved", "",
+                  "Share of the contact force per part of the hand. The torques were estimated "
+                  "from the assumed shares (data/torque_sets.toml), assuming every joint torque "
+                  "is balanced by contact at the final posture; where the solved shares differ, "
+                  "the grasp balanced the torques otherwise.", "", tables.markdown(*shares)]
     lines += ["## Table 7: eq. 2 regression per diameter (reference p95, middle)", "",
               "Standardised coefficient = coefficient × SD(dummy) / SD(comfort), as JMP.", "",
               tables.markdown(*t7), "## Table 8: fit and error against measured scores", "",

@@ -58,3 +58,16 @@ def test_confounded_levels_are_reported_not_fitted():
     keep &= ~((df["hand"] != "p50") & (df["thumb"] == "radial"))  # ... and radial only p50
     fit = fit_diameter(df[keep], 60.0)
     assert fit.coef["a2"] is None and "rank-deficient" in fit.note
+
+
+def test_the_thumb_finding_says_how_many_thumbs_ended_where_named():
+    """The Steel-Dwass finding on thumb positions carries the count of thumb_ok cases."""
+    from gripcomfort.report.findings import paper_findings
+
+    df = exact_dataset({d: BETA for d in (40.0, 50.0, 60.0)}, {40.0: 0.5, 50.0: 0.5, 60.0: 0.5})
+    result = analyse(df)
+    [sd] = [f for f in paper_findings(result, df) if f["finding"].startswith("Steel-Dwass")]
+    assert "named position" not in sd["detail"]          # no thumb_ok column: nothing said
+    df["thumb_ok"] = np.arange(len(df)) % 3 == 0
+    [sd] = [f for f in paper_findings(result, df) if f["finding"].startswith("Steel-Dwass")]
+    assert f"named position in only {len(df) // 3} of {len(df)} cases" in sd["detail"]
