@@ -25,7 +25,6 @@ estimated (paper §2.3.1); `thumb_cm_torques` sets them from the thumb position 
 import csv
 import io
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path

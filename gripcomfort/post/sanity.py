@@ -17,7 +17,6 @@ contact force and penetration, the starter deck's REGION_xx skin surfaces) and i
 """
 
 import json
-from pathlib import Path
 
 import numpy as np
 

@@ -18,7 +18,7 @@ evaluation, so `step` refuses a step above it (StabilityError) rather than going
 import copy
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -26,7 +26,7 @@ from numba import njit
 from gripcomfort import InputError
 
 from . import elements
-from .model import BC_DISPLACEMENT, BC_FIXED, BC_VELOCITY, State
+from .model import State
 
 
 class StabilityError(RuntimeError):
