@@ -371,7 +371,17 @@ def post_results(out_dir, progress=print):
         raise InputError(f"no solved cases under {out_dir / 'cases'} (expected */row.json)",
                          path=out_dir)
     progress(f"post-processed {len(rows)} cases")
-    return write_dataset(rows, out_dir, progress)
+    return write_dataset(_in_dataset_order(rows, out_dir / "dataset.csv"), out_dir, progress)
+
+
+def _in_dataset_order(rows, path):
+    """`rows` in the case order of an existing dataset.csv (the matrix order `run` wrote),
+    cases it does not list after them by name; by name when there is none to read."""
+    try:
+        order = {c: k for k, c in enumerate(pd.read_csv(path, usecols=["case"])["case"])}
+    except (OSError, ValueError):
+        order = {}
+    return sorted(rows, key=lambda r: (order.get(r["case"], len(order)), r["case"]))
 
 
 def solve_all(todo, jobs, scheduler, dynamic):

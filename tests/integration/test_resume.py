@@ -71,15 +71,14 @@ def test_kill_and_resume_gives_the_uninterrupted_dataset(tmp_path):
             for name in ("pressure_map.png", "posture.png"):
                 assert (out / "cases" / c / name).read_bytes()[:4] == b"\x89PNG"
 
-    # `gripcomfort post` re-post-processes the solved cases without solving: the same dataset,
-    # the figures drawn again
+    # `gripcomfort post` re-post-processes the solved cases without solving: the same dataset
+    # in the same (matrix) order, the figures drawn again
     for c in CASES:
         (clean / "cases" / c / "posture.png").unlink()
     p = subprocess.run([sys.executable, "-m", "gripcomfort", "post", str(clean)], text=True,
                        capture_output=True, env=dict(os.environ, PYTHONPATH=str(
                            Path(__file__).resolve().parents[2])))
     assert p.returncode == 0 and f"post-processed {len(CASES)} cases" in p.stdout, p.stderr
-    again = pd.read_csv(clean / "dataset.csv").drop(columns=VOLATILE)   # in case-name order
-    pd.testing.assert_frame_equal(again.set_index("case").loc[CASES].reset_index(), b)
+    pd.testing.assert_frame_equal(pd.read_csv(clean / "dataset.csv").drop(columns=VOLATILE), b)
     for c in CASES:
         assert (clean / "cases" / c / "posture.png").read_bytes()[:4] == b"\x89PNG"
