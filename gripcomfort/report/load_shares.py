@@ -16,17 +16,18 @@ phalanges, the palm):
 
 import numpy as np
 
-PARTS = {"thumb": (1, 2), "finger distal phalanges": (3, 6, 9, 12),
-         "finger middle phalanges": (4, 7, 10, 13), "finger proximal phalanges": (5, 8, 11, 14),
-         "palm": tuple(range(15, 24))}
-REGIONS = range(1, 24)
+from gripcomfort.torques import DIGIT_REGIONS, FINGERS, REGION_COUNT, load_torque_sets
+
+REGIONS = range(1, REGION_COUNT + 1)
+PARTS = {"thumb": DIGIT_REGIONS["thumb"]}
+PARTS.update({f"finger {k} phalanges": tuple(DIGIT_REGIONS[f][i] for f in FINGERS)
+              for i, k in enumerate(("distal", "middle", "proximal"))})
+PARTS["palm"] = tuple(r for r in REGIONS if not any(r in rs for rs in PARTS.values()))
 
 
 def load_shares(dataset, sets=None):
     """(headers, rows) of the table above for a dataset with region columns (p{r}_kpa,
     p{r}_area_mm2) and a torque_set column; None if it has not got them."""
-    from gripcomfort.torques import load_torque_sets
-
     need = ["torque_set", "diameter_mm"] + [f"p{r}_{q}" for r in REGIONS for q in ("kpa",
                                                                                    "area_mm2")]
     if any(c not in dataset.columns for c in need):
