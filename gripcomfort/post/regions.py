@@ -218,13 +218,14 @@ def deck_region_triangles(deck, node_index):
 @dataclass(frozen=True)
 class SolvedCase:
     """One solved case, read once for its post-processing, sanity checks and figures: the
-    directory, the starter deck, result.npz's arrays, the skin triangles (node rows) with their
-    region (`deck_region_triangles`), and the nodal force (kN) and penetration (mm) of contact
-    with the object (`object_contact`)."""
+    directory, the starter deck, result.npz's arrays, deck node id → row of those arrays, the
+    skin triangles (node rows) with their region (`deck_region_triangles`), and the nodal force
+    (kN) and penetration (mm) of contact with the object (`object_contact`)."""
 
     directory: Path
     deck: object
     res: dict
+    index: dict
     tris: np.ndarray
     tri_region: np.ndarray
     force: np.ndarray
@@ -236,8 +237,7 @@ class SolvedCase:
 
     def node_rows(self, ids):
         """Rows of the result arrays for deck node ids."""
-        index = {int(i): k for k, i in enumerate(self.res["node_ids"])}
-        return np.vectorize(index.__getitem__, otypes=[np.int64])(np.asarray(ids, np.int64))
+        return np.vectorize(self.index.__getitem__, otypes=[np.int64])(np.asarray(ids, np.int64))
 
     def region_row(self, averaging_mm=0.0):
         """The dataset columns of the region statistics (`region_pressures`):
@@ -264,4 +264,4 @@ def read_solved(case_dir, starter):
     index = {int(i): k for k, i in enumerate(res["node_ids"])}
     tris, tri_region = deck_region_triangles(deck, index)
     force, pen = object_contact(res)
-    return SolvedCase(case_dir, deck, res, tris, tri_region, force, pen)
+    return SolvedCase(case_dir, deck, res, index, tris, tri_region, force, pen)
