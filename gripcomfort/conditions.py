@@ -34,6 +34,9 @@ PARAMETERS = {
     # in the pre-grasp posture; "loaded" by where the torques take it, the metacarpal's roll
     # searched too (more thumbs at their position and on the handle; at 8 mm 57 of 60 converge)
     "thumb_search": "rest",
+    # Largest thumb CM palmar abduction (deg) the pre-grasp search tries (hand/pregrasp.py; the
+    # joint's limit is 60). An oblique handle (decks/matrix_oblique.toml) needs 60.
+    "thumb_cm_y_max_deg": 40.0,
     # Per-digit factors on every joint torque of that digit (the thumb's includes its CM), and an
     # extra factor on the two thumb CM torques (gripcomfort.torques.condition_torques).
     "torque_scale_thumb": 1.0,

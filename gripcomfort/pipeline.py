@@ -79,7 +79,7 @@ def case_files(out_dir, case_id, mesh_name):
 POSE_TRIES = 4   # thumb postures tried, best first, before a thumb position is given up
 
 
-def _pregrasp_pose(hand, weights, cylinder, thumb, label, done, search="rest"):
+def _pregrasp_pose(hand, weights, cylinder, thumb, label, done, search, cm_y_max_deg):
     """The hand re-posed round `cylinder` with the thumb at `thumb`: the first of the best
     `POSE_TRIES` candidate postures that poses without crushing too much; else the ValueError
     of the last. `done` caches poses by their angles (thumb positions often share one)."""
@@ -89,7 +89,7 @@ def _pregrasp_pose(hand, weights, cylinder, thumb, label, done, search="rest"):
 
     try:
         candidates = pregrasp.pregrasp_candidates(hand, cylinder, thumb, weights=weights,
-                                                  search=search)
+                                                  search=search, cm_y_max_deg=cm_y_max_deg)
     except ValueError as exc:
         return exc
     for angles in candidates[:POSE_TRIES]:
@@ -133,16 +133,18 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
             if key not in weights:
                 weights[key] = pregrasp.blend_weights(hand)
             search = cond.parameters["thumb_search"]
-            pkey = key + (cond.diameter_mm, cond.thumb, search)
+            cm_y_max = float(cond.parameters["thumb_cm_y_max_deg"])
+            pkey = key + (cond.diameter_mm, cond.thumb, search, cm_y_max)
             if pkey not in poses:
                 if progress:
                     progress(f"posing hand {cond.hand} round the {cond.diameter_mm:g} mm "
                              f"handle, thumb {cond.thumb}")
                 done = by_angles.setdefault(key + (cond.diameter_mm,), {})
-                label = f"D{cond.diameter_mm:g}_{cond.thumb}" + ("" if search == "rest"
-                                                                 else f"_{search}")
+                label = (f"D{cond.diameter_mm:g}_{cond.thumb}"
+                         + ("" if search == "rest" else f"_{search}")
+                         + ("" if cm_y_max == pregrasp.THUMB_CM_Y_MAX_DEG else f"_y{cm_y_max:g}"))
                 poses[pkey] = _pregrasp_pose(hand, weights[key], obj.cylinder, cond.thumb,
-                                             label, done, search)
+                                             label, done, search, cm_y_max)
             if isinstance(poses[pkey], ValueError):
                 raise InputError(f"start_posture pregrasp: hand {cond.hand} round the "
                                  f"{cond.diameter_mm:g} mm handle, thumb {cond.thumb}, at "

@@ -44,8 +44,12 @@ CREASE_MM = 12.0      # skin this close to a joint centre is its flexion crease
 TOUCH_MM = 0.5        # the crease (and the thumb base) may come this close to the object
 # Thumb CM angles searched (deg), within the joint's limits. Dorsal of the palm plane (y < 0)
 # the thumb would clear a 50-60 mm handle on its way over the fingers, but those postures fold
-# the thumb web into the index and 7 of 8 cases tried did not converge: not searched.
-THUMB_GRID_Y = tuple(np.arange(0.0, 40.1, 10.0))
+# the thumb web into the index and 7 of 8 cases tried did not converge: not searched. Palmar,
+# y goes in THUMB_STEP_Y steps up to the matrix parameter thumb_cm_y_max_deg (default 40; the
+# joint allows 60): beyond 40 the bundled matrix (handle at 10 deg) converged 56 of 60 at 8 mm,
+# but an oblique handle (30 deg) needs it for the thumb to reach over the fingers.
+THUMB_STEP_Y = 10.0
+THUMB_CM_Y_MAX_DEG = 40.0
 THUMB_GRID_Z = tuple(np.arange(-20.0, 50.1, 5.0))
 U_MARGIN = 0.1        # the thumb aims this far inside its position's range of u
 # thumb_search = "loaded" (conditions.PARAMETERS): metacarpal rolls searched too (deg, see
@@ -290,19 +294,22 @@ def _descendants(joints, bone):
     return [bone] + [d for k in kids for d in _descendants(joints, k)]
 
 
-def pregrasp_angles(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, search="rest"):
+def pregrasp_angles(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, search="rest",
+                    cm_y_max_deg=THUMB_CM_Y_MAX_DEG):
     """Joint angles (deg) of the pre-grasp posture: the best of `pregrasp_candidates`."""
-    return pregrasp_candidates(model, cylinder, thumb, gap_mm, weights, search)[0]
+    return pregrasp_candidates(model, cylinder, thumb, gap_mm, weights, search, cm_y_max_deg)[0]
 
 
-def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, search="rest"):
+def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, search="rest",
+                        cm_y_max_deg=THUMB_CM_Y_MAX_DEG):
     """Joint angles (deg) of pre-grasp postures for a placed cylinder and a thumb position,
     best first (they differ in the thumb).
 
     Fingers: MCP, then PIP, then DIP, each flexed in `STEP_DEG` steps while the skin it moves
     stays `gap_mm` clear of the cylinder — except the skin within `CREASE_MM` of the joint, the
     flexion crease, which is allowed to come to `TOUCH_MM` (it is what presses on a handle) — up
-    to `CAPS`. Thumb: over a grid of CM angles, MCP and IP closed the same way against the
+    to `CAPS`. Thumb: over a grid of CM angles (y from 0 to `cm_y_max_deg`), MCP and IP closed
+    the same way against the
     cylinder, the posed fingers and the palm. Of the postures that stay clear:
 
     - search "rest": the ones whose tip lies nearest the range across the fingers that
@@ -402,8 +409,9 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
     lo = (u_all[k - 1] + u_all[k]) / 2 + U_MARGIN if k > 0 else -np.inf
     hi = (u_all[k] + u_all[k + 1]) / 2 - U_MARGIN if k + 1 < len(u_all) else np.inf
     rolls = THUMB_GRID_ROLL if search == "loaded" else (0.0,)
+    grid_y = np.arange(0.0, min(cm_y_max_deg, upper["thumb_cm_y"]) + 1e-9, THUMB_STEP_Y)
     found = []
-    for cy, cz, roll in product(THUMB_GRID_Y, THUMB_GRID_Z, rolls):
+    for cy, cz, roll in product(grid_y, THUMB_GRID_Z, rolls):
         trial = dict(angles, thumb_cm_y=float(cy), thumb_cm_z=float(cz))
         if roll:
             trial["thumb_cm_roll"] = float(roll)

@@ -118,3 +118,49 @@ def test_unknown_thumb_search_is_refused():
         Matrix.load(overrides={"thumb_search": "final"})
     with pytest.raises(ValueError, match="thumb search 'final'"):
         pregrasp_candidates(None, None, "index", search="final")
+
+
+def _rest_u(hand, w, cylinder, thumb, **kw):
+    """u (post.sanity) of the thumb tip in the best pre-grasp posture for `thumb`."""
+    from gripcomfort.hand.posture import bone_transforms, linear_blend
+    from gripcomfort.post.sanity import thumb_u
+
+    angles = P.pregrasp_angles(hand, cylinder, thumb, weights=w, **kw)
+    R, t = bone_transforms(hand.joints, hand.bones, angles)
+    return thumb_u(linear_blend(hand.node_x, w, hand.bones, R, t), hand.skin_tris,
+                   hand.skin_region)
+
+
+def test_oblique_handle_lets_the_thumb_reach_every_position(case):
+    """Why decks/matrix_oblique.toml exists. p50 hand, 60 mm handle, rest search: with the
+    bundled placement (axis 10 deg from the across-palm line, thumb CM y searched to 40 deg) no
+    posture clear of the handle puts the thumb tip over the fingers (every position gets one
+    radial of the index, u > 1.5); with the handle 30 deg oblique and CM y to 60 deg each
+    position has a posture whose u lies in the range post.sanity names it by (measured: u =
+    2.61, 1.23, 0.52, -0.16)."""
+    from gripcomfort.post.sanity import THUMB_U
+
+    hand, obj, _, _ = case
+    w = P.blend_weights(hand)
+    u_all = sorted(THUMB_U.values())
+    bounds = [-np.inf] + [(a + b) / 2 for a, b in zip(u_all, u_all[1:])] + [np.inf]
+    spec = {"incline_deg": 30.0}
+    oblique = objects.place_for_grasp(objects.cylinder(60.0, mesh_size=8.0), hand, 60.0, spec,
+                                      seat_on_palm=True)
+    for thumb, u_named in THUMB_U.items():
+        k = u_all.index(u_named)
+        assert _rest_u(hand, w, obj.cylinder, thumb) > 1.5, thumb
+        u = _rest_u(hand, w, oblique.cylinder, thumb, cm_y_max_deg=60.0)
+        assert bounds[k] < u < bounds[k + 1], (thumb, u)
+
+
+def test_oblique_matrix_loads():
+    from gripcomfort.conditions import Matrix, default_matrix_path
+
+    m = Matrix.load(default_matrix_path().with_name("matrix_oblique.toml"))
+    conds = m.conditions()
+    assert len(conds) == 60
+    assert {c.object_spec["incline_deg"] for c in conds} == {30.0}
+    assert {(c.parameters["thumb_search"], c.parameters["thumb_cm_y_max_deg"])
+            for c in conds} == {("loaded", 60.0)}
+    assert Matrix.load().conditions()[0].parameters["thumb_cm_y_max_deg"] == 40.0
