@@ -140,9 +140,11 @@ def render_matrix(matrix, out_dir, case_ids=None, progress=None):
                     progress(f"posing hand {cond.hand} round the {cond.diameter_mm:g} mm "
                              f"handle, thumb {cond.thumb}")
                 done = by_angles.setdefault(key + (cond.diameter_mm,), {})
-                label = (f"D{cond.diameter_mm:g}_{cond.thumb}"
-                         + ("" if search == "rest" else f"_{search}")
-                         + ("" if cm_y_max == pregrasp.THUMB_CM_Y_MAX_DEG else f"_y{cm_y_max:g}"))
+                label = f"D{cond.diameter_mm:g}_{cond.thumb}"
+                if search != "rest":
+                    label += f"_{search}"
+                if cm_y_max != pregrasp.THUMB_CM_Y_MAX_DEG:
+                    label += f"_y{cm_y_max:g}"
                 poses[pkey] = _pregrasp_pose(hand, weights[key], obj.cylinder, cond.thumb,
                                              label, done, search, cm_y_max)
             if isinstance(poses[pkey], ValueError):

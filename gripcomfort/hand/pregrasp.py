@@ -308,9 +308,9 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
     Fingers: MCP, then PIP, then DIP, each flexed in `STEP_DEG` steps while the skin it moves
     stays `gap_mm` clear of the cylinder — except the skin within `CREASE_MM` of the joint, the
     flexion crease, which is allowed to come to `TOUCH_MM` (it is what presses on a handle) — up
-    to `CAPS`. Thumb: over a grid of CM angles (y from 0 to `cm_y_max_deg`), MCP and IP closed
-    the same way against the
-    cylinder, the posed fingers and the palm. Of the postures that stay clear:
+    to `CAPS`. Thumb: over a grid of CM angles (y from 0 to `cm_y_max_deg`, at most the joint's
+    limit), MCP and IP closed the same way against the cylinder, the posed fingers and the palm.
+    Of the postures that stay clear:
 
     - search "rest": the ones whose tip lies nearest the range across the fingers that
       `post.sanity` names the position (its u nearest `THUMB_U`), then the one whose pad is
