@@ -32,7 +32,7 @@ from itertools import product
 import numpy as np
 from numba import njit
 
-from gripcomfort.conditions import THUMB_SEARCHES
+from gripcomfort.conditions import PARAMETERS, THUMB_SEARCHES
 from gripcomfort.hand.mesh import tet_rates, tet_volumes
 from gripcomfort.hand.posture import (THUMB_POSITIONS, blend, blend_weights, bone_transforms,
                                      linear_blend)
@@ -49,7 +49,7 @@ TOUCH_MM = 0.5        # the crease (and the thumb base) may come this close to t
 # joint allows 60): beyond 40 the bundled matrix (handle at 10 deg) converged 56 of 60 at 8 mm,
 # but an oblique handle (30 deg) needs it for the thumb to reach over the fingers.
 THUMB_STEP_Y = 10.0
-THUMB_CM_Y_MAX_DEG = 40.0
+THUMB_CM_Y_MAX_DEG = PARAMETERS["thumb_cm_y_max_deg"]
 THUMB_GRID_Z = tuple(np.arange(-20.0, 50.1, 5.0))
 U_MARGIN = 0.1        # the thumb aims this far inside its position's range of u
 # thumb_search = "loaded" (conditions.PARAMETERS): metacarpal rolls searched too (deg, see

@@ -42,6 +42,11 @@ def thumb_u(node_x, tris, reg):
     return float((s_t - s_m) / (s_i - s_m))
 
 
+def thumb_position(u):
+    """The thumb position whose `THUMB_U` is nearest `u`."""
+    return min(THUMB_U, key=lambda p: abs(THUMB_U[p] - u))
+
+
 def grasp_sanity(case, mesh_size_mm, thumb=None):
     """The sanity checks of one solved case (a `post.regions.SolvedCase`) → dict (JSON-ready);
     ``ok`` is all of them."""
@@ -51,7 +56,7 @@ def grasp_sanity(case, mesh_size_mm, thumb=None):
 
     touching = {name: bool(stats[r]["force_n"] > 0) for name, r in DISTAL_REGIONS.items()}
     u = thumb_u(node_x, tris, reg)
-    position = min(THUMB_U, key=lambda p: abs(THUMB_U[p] - u))
+    position = thumb_position(u)
     pen = float(np.max(case.penetration, initial=0.0))
     ke = float(summary["ke_ratio"])
     loaded = {r: s for r, s in stats.items() if s["contact_area_mm2"] > 0}

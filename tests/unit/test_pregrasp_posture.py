@@ -138,20 +138,17 @@ def test_oblique_handle_lets_the_thumb_reach_every_position(case):
     radial of the index, u > 1.5); with the handle 30 deg oblique and CM y to 60 deg each
     position has a posture whose u lies in the range post.sanity names it by (measured: u =
     2.61, 1.23, 0.52, -0.16)."""
-    from gripcomfort.post.sanity import THUMB_U
+    from gripcomfort.post.sanity import THUMB_U, thumb_position
 
     hand, obj, _, _ = case
     w = P.blend_weights(hand)
-    u_all = sorted(THUMB_U.values())
-    bounds = [-np.inf] + [(a + b) / 2 for a, b in zip(u_all, u_all[1:])] + [np.inf]
     spec = {"incline_deg": 30.0}
     oblique = objects.place_for_grasp(objects.cylinder(60.0, mesh_size=8.0), hand, 60.0, spec,
                                       seat_on_palm=True)
-    for thumb, u_named in THUMB_U.items():
-        k = u_all.index(u_named)
+    for thumb in THUMB_U:
         assert _rest_u(hand, w, obj.cylinder, thumb) > 1.5, thumb
         u = _rest_u(hand, w, oblique.cylinder, thumb, cm_y_max_deg=60.0)
-        assert bounds[k] < u < bounds[k + 1], (thumb, u)
+        assert thumb_position(u) == thumb, (thumb, u)
 
 
 def test_oblique_matrix_loads():
