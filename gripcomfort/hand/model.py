@@ -113,7 +113,7 @@ def _classify_bones(geom, X, T, skin_nodes):
     node_only = {}
     for _ in range(3):
         _free_joint_layers(T, label, node_only, node_d)
-        if not _give_every_bone_a_body(geom, X, T, B, label, node_only, on_skin):
+        if not _give_every_bone_a_body(geom, X, T, B, label, node_only, on_skin, node_d):
             break
     _free_joint_layers(T, label, node_only, node_d)
     return label, node_only
@@ -152,10 +152,13 @@ def _free_joint_layers(T, label, node_only, node_d):
             node_only[b] = node_only[b][~release[node_only[b]]]
 
 
-def _give_every_bone_a_body(geom, X, T, B, label, node_only, on_skin):
-    """A bone left without tets gets the deepest free tet touching neither the skin nor a
-    neighbour of another bone's node; on very coarse meshes where none exists it becomes a
-    rigid body of its one innermost interior node. Returns True if anything changed."""
+def _give_every_bone_a_body(geom, X, T, B, label, node_only, on_skin, node_d):
+    """A bone left without tets gets the deepest free tet that is nearer it than any other bone
+    and touches neither the skin nor a neighbour of another bone's node; where none exists
+    (coarse meshes: a distal phalanx between its DIP and the skin) it becomes a rigid body of
+    its innermost interior node near it. Nearest this bone, not merely nearest of what is left: at 8 mm
+    the deepest free tet of a distal phalanx lay 40-80 mm away in the palm, so its DIP torque
+    turned palm fat and the fingertip had no bone. Returns True if anything changed."""
     changed = False
     for b in range(B.shape[1]):
         if (label == b).any() or len(node_only.get(b, ())) > 0:
@@ -163,14 +166,22 @@ def _give_every_bone_a_body(geom, X, T, B, label, node_only, on_skin):
         used = _owners(len(X), T, label, node_only) >= 0
         near = np.zeros(len(X), bool)
         near[T[used[T].any(axis=1)].ravel()] = True
-        cand = np.nonzero((label < 0) & ~near[T].any(axis=1) & ~on_skin[T].any(axis=1))[0]
+        cand = np.nonzero((label < 0) & (B.argmin(axis=1) == b) & ~near[T].any(axis=1)
+                          & ~on_skin[T].any(axis=1))[0]
         if len(cand):
             label[cand[np.argmin(B[cand, b])]] = b
         else:
-            inner = np.nonzero(~on_skin & ~near)[0]
+            # nearest this bone, or within one lattice spacing of it (a 10 mm p5 little
+            # finger has no interior node nearer its distal phalanx than its middle one)
+            own = (((node_d.argmin(axis=1) == b) | (node_d[:, b] < geom.h)) & ~on_skin & ~used)
+            inner = np.nonzero(own & ~near)[0]
             if len(inner) == 0:
-                inner = np.nonzero(~on_skin & ~used)[0]
-            node_only[b] = inner[[np.argmin(geom.bone_sdf(X[inner])[:, b])]]
+                inner = np.nonzero(own)[0]
+            if len(inner) == 0:
+                from gripcomfort import InputError
+                raise InputError(f"bone {geom.bone_names[b]} has no interior node at lattice "
+                                 f"spacing {geom.h:.3g} mm: use a finer mesh", field="mesh_size")
+            node_only[b] = inner[[np.argmin(node_d[inner, b])]]
         changed = True
     return changed
 

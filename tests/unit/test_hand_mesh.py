@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from gripcomfort.anthropometry import TABLE1
 from gripcomfort.hand import build_hand
 from gripcomfort.hand import mesh as M
 from gripcomfort.hand.skeleton import FINGERS
@@ -72,6 +73,21 @@ def test_no_fat_tet_rides_wholly_on_two_bones(hand):
         owner[nodes] = b
     o = owner[hand.fat_tets]
     assert not np.any((o >= 0).all(axis=1) & (o.min(axis=1) != o.max(axis=1)))
+
+
+@pytest.mark.parametrize("percentile", ["p5", "p50", "p95"])
+def test_every_bone_body_lies_at_its_bone(percentile):
+    """Each bone's rigid body (its tets' nodes, or on a coarse mesh a single interior node) lies
+    within one lattice spacing of that bone. At the 8 mm CI mesh a distal phalanx without tets
+    of its own once got a node 40-80 mm away in the palm (every Table-1 hand), so its DIP torque
+    turned palm fat and the fingertip had no bone."""
+    d = TABLE1[percentile]
+    hand = build_hand((d.palm_length, d.finger_length, d.breadth), mesh_size=8.0)
+    B = hand.geometry.bone_sdf(hand.node_x)
+    h = hand.quality["lattice_spacing_mm"]
+    far = {name: round(float(B[nodes, b].min()), 1) for b, (name, nodes)
+           in enumerate(zip(hand.bones, hand.bone_nodes)) if B[nodes, b].min() > h}
+    assert not far, f"bodies farther than {h:.2g} mm from their bone: {far}"
 
 
 def test_adjacent_fingers_share_no_tet():
