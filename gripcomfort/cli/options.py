@@ -28,7 +28,8 @@ overrides_option = click.option(
     help="Override a model parameter for this run (repeatable), e.g. --set friction_object=0.5.")
 mesh_size_option = click.option(
     "--mesh-size", type=float, default=None, metavar="MM",
-    help="Target element size of the hand mesh in mm (default 5, the paper's).")
+    help="Target element size of the hand mesh in mm (default 5, the paper's; 8 in CI; "
+         "above 10 a finger bone has no interior node to ride on).")
 out_option = click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
                           help="Output directory.")
 json_option = click.option("--json", "json_path", type=click.Path(dir_okay=False), default=None,

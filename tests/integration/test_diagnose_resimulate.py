@@ -6,10 +6,11 @@ instead of 0.6, four trials of the pressures of the sensed regions (SENSED) with
 are diagnosed with the candidates friction_object and fat_stiffness_scale. Expected: the physical
 cause names friction_object and the secant recalibration lands within 20 % of 0.45; every
 simulation sits in its own cached sub-directory, a second run solves nothing, and sensor
-averaging re-posts without solving. Measured (session 4, Stfac 6): friction explains 98 % of
-the residual variance, fat stiffness 84 %; recalibrated 0.450, p2 RMSE 7.7 -> 0.4 kPa. With
-truth 0.85 friction was named too (90 % against 68 %) but the secant stopped at 0.69: p2 is flat
-from 0.6 to 0.71 and falls steeply beyond.
+averaging re-posts without solving. Measured (session 8, sensors SENSED): friction explains
+91 % of the residual variance, fat stiffness 0.5 %; recalibrated 0.463 in 6 simulations, p18
+RMSE 15.8 -> 0.9 kPa. (Session 4, before the 8 mm distal phalanges had bodies of their own, with
+sensors p2, p12, p18: 98 % against 84 %, recalibrated 0.450; with truth 0.85 friction was named
+too but the secant stopped at 0.69, p2 being flat from 0.6 to 0.71.)
 
 Session-1 measurements from the flat start (before skin-object Stfac 3):
 - p50 hand, D60-p50-M1-middle (palm loaded: regions 2, 15-18, 21): p2 66.7 / 61.3 / 59.4 / 56.9
@@ -46,15 +47,19 @@ CASE = "D60-p50-M1-middle"
 MESH_MM = 8.0
 TRUTH = {"friction_object": 0.45}
 START = "pregrasp"   # the hand wraps the handle (issue 8); from the flat start friction is erratic
-# The regions a sensor covers in this test: the thumb's proximal pad, the little fingertip and
-# the distal palm under the little finger, whose pressures move smoothly with friction (measured
-# with skin-object Stfac 6 and object-only pressures, friction 0.35 / 0.45 / 0.6 / 0.71 / 0.85:
-# p2 85.2 / 72.6 / 65.0 / 62.7 / 43.7, p12 18.7 / 17.2 / 14.9 / 14.0 / 12.6, p18 53.4 / 61.2 /
-# 73.9 / 82.9 / 97.0 kPa; fat stiffness 1.375: 62.8, 17.0, 51.1). The thumb tip p1 (145 / 118
-# / 99 / 100 / 76) is flat across the sensitivity step 0.6 -> 0.71, and with it fat stiffness
-# explained the residuals a little better than friction (46 % against 41 %, estimated); others
-# jump between contact states on the 8 mm mesh (p15 60 / 64 / 65 / 50 / 59, p3 19 -> 100 at 0.85).
-SENSED = ("p2_kpa", "p12_kpa", "p18_kpa")
+# The regions a sensor covers in this test, measured in session 8 after the distal phalanges
+# got their own bodies on the 8 mm mesh (friction 0.35 / 0.45 / 0.6 / 0.71 / 0.85; fat
+# stiffness 1.375): p10 25 / 30 / 36 / 36 / 24 (29), p13 37 / 42 / 32 / 22 / 24 (42), p17 127 /
+# 138 / 145 / 150 / 165 (165), p18 87 / 91 / 75 / 62 / 36 (77) kPa. Friction moves all four
+# between 0.45 and 0.71, fat stiffness moves p17 alone: estimated shares 91 % against 1 %. At
+# least three regions: the fit has an intercept and a slope, so two regions fit any pattern
+# exactly (both candidates explained 99.9 %). Session 4's sensors (the thumb's proximal pad p2,
+# the little fingertip p12, p18) no longer tell the two apart: with a distal bone the little
+# fingertip presses 28 / 40 / 37 kPa at 0.45 / 0.6 / 0.71 and p2 73 / 60 / 63, and fat
+# stiffness explained the residuals better (53 % against 6 %). Others are flat across the
+# sensitivity step 0.6 -> 0.71 (the thumb tip p1 117 / 97 / 98) or jump between contact
+# states (p3 19 -> 102 at 0.85).
+SENSED = ("p10_kpa", "p13_kpa", "p17_kpa", "p18_kpa")
 
 
 def test_resimulate_names_friction_and_recalibrates_it(tmp_path):
@@ -81,7 +86,7 @@ def test_resimulate_names_friction_and_recalibrates_it(tmp_path):
     assert phys["parameter"] == "friction_object", phys["ranking"]
     mu = TRUTH["friction_object"]
     assert abs(phys["recalibrated"] - mu) <= 0.2 * mu, phys
-    assert phys["rmse_after"]["p2_kpa"] < 0.2 * phys["rmse_before"]["p2_kpa"], phys
+    assert phys["rmse_after"]["p18_kpa"] < 0.2 * phys["rmse_before"]["p18_kpa"], phys
     assert "too few to validate" in (out / "diagnosis.md").read_text()
 
     # one cached sub-directory per override set; a second simulator solves nothing again

@@ -119,8 +119,11 @@ def test_flat_pressures_physiological(flat):
     assert flat["peak_kpa"] < 300.0
 
 
+FAKE_MM = 10.0   # the coarsest mesh on which every bone has a body of its own
+
+
 def _fake_result(tmp_path, loaded_regions, pressure_kpa):
-    """A rendered 12 mm case with a hand-made result: nodes at rest, `pressure_kpa` on the
+    """A rendered 10 mm case with a hand-made result: nodes at rest, `pressure_kpa` on the
     nodes of `loaded_regions` (force = pressure × tributary area)."""
     import json
 
@@ -130,7 +133,7 @@ def _fake_result(tmp_path, loaded_regions, pressure_kpa):
     from gripcomfort.post.regions import triangle_areas
     from gripcomfort.units import kpa_to_gpa
 
-    m = Matrix.load(overrides={"mesh_size_mm": 12.0, "start_posture": "flat"})
+    m = Matrix.load(overrides={"mesh_size_mm": FAKE_MM, "start_posture": "flat"})
     [(cond, files)] = render_matrix(m, tmp_path, [CASE])
     deck = read(files.starter)
     index = {int(i): k for k, i in enumerate(deck.node_ids)}
@@ -150,14 +153,14 @@ def _fake_result(tmp_path, loaded_regions, pressure_kpa):
 
 def test_sanity_fails_an_open_hand(tmp_path):
     out, starter = _fake_result(tmp_path, [], 0.0)
-    s = sanity.grasp_sanity(read_solved(out, starter), 12.0)
+    s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
     assert not s["distal_contact_ok"] and not s["pressure_ok"] and not s["ok"]
     assert s["penetration_ok"] and s["ke_ok"] and s["contact_nodes"] == 0
 
 
 def test_sanity_passes_loaded_distal_pads(tmp_path):
     out, starter = _fake_result(tmp_path, list(sanity.DISTAL_REGIONS.values()), 40.0)
-    s = sanity.grasp_sanity(read_solved(out, starter), 12.0)
+    s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
     assert s["distal_contact_ok"], s["distal_contact"]
     assert s["pressure_ok"] and s["peak_kpa"] < 300.0
     # region means of a uniform 40 kPa load are 40 kPa (border nodes share their force)
@@ -166,5 +169,5 @@ def test_sanity_passes_loaded_distal_pads(tmp_path):
 
 def test_sanity_flags_peaks_above_300_kpa(tmp_path):
     out, starter = _fake_result(tmp_path, list(sanity.DISTAL_REGIONS.values()), 400.0)
-    s = sanity.grasp_sanity(read_solved(out, starter), 12.0)
+    s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
     assert s["distal_contact_ok"] and not s["pressure_ok"] and not s["ok"]
