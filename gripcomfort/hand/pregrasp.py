@@ -60,7 +60,9 @@ U_MARGIN = 0.1        # the thumb aims this far inside its position's range of u
 THUMB_GRID_ROLL = (0.0, 20.0, 40.0)
 LOAD_CM_Y_DEG = 15.0
 # Flexion caps of the search (deg): short of the anatomical limits, where a real grip stops.
-CAPS = {"mcp": 70.0, "pip": 80.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
+# MCP 60, not 70: at 70 the palmar fat folds at the little MCP (5 mm oblique matrix, p5 hand)
+# into slivers that stall the first load increment; no default-matrix posture reaches 60.
+CAPS = {"mcp": 60.0, "pip": 80.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
 MIN_VOLUME_RATIO = 0.01  # the untangling aims at this share of each element's rest volume
 RATE_DROP = 100.0      # one this much stiffer (`tet_rates`) than the flat mesh's median too
 RATE_NEEDLE = 1.0e4    # and one this much even if it leaves a skin node on the membrane alone
