@@ -32,7 +32,7 @@ PARAMETERS = {
     "start_posture": "pregrasp",
     # How the pre-grasp search places the thumb (hand/pregrasp.py): "rest" by where its tip lies
     # in the pre-grasp posture; "loaded" by where the torques take it, the metacarpal's roll
-    # searched too (more thumbs at their position and on the handle; at 8 mm 57 of 60 converge)
+    # searched too (more thumbs at their position and on the handle; decks/matrix_oblique.toml)
     "thumb_search": "rest",
     # Largest thumb CM palmar abduction (deg) the pre-grasp search tries (hand/pregrasp.py; the
     # joint's limit is 60). An oblique handle (decks/matrix_oblique.toml) needs 60.
