@@ -46,8 +46,8 @@ TOUCH_MM = 0.5        # the crease (and the thumb base) may come this close to t
 # the thumb would clear a 50-60 mm handle on its way over the fingers, but those postures fold
 # the thumb web into the index and 7 of 8 cases tried did not converge: not searched. Palmar,
 # y goes in THUMB_STEP_Y steps up to the matrix parameter thumb_cm_y_max_deg (default 40; the
-# joint allows 60): beyond 40 the bundled matrix (handle at 10 deg) converged 56 of 60 at 8 mm,
-# but an oblique handle (30 deg) needs it for the thumb to reach over the fingers.
+# joint allows 60): beyond 40 the bundled matrix (handle at 10 deg) once converged 56 of 60 at
+# 8 mm, but an oblique handle (30 deg) needs it for the thumb to reach over the fingers.
 THUMB_STEP_Y = 10.0
 THUMB_CM_Y_MAX_DEG = PARAMETERS["thumb_cm_y_max_deg"]
 THUMB_GRID_Z = tuple(np.arange(-20.0, 50.1, 5.0))
