@@ -156,9 +156,10 @@ def _give_every_bone_a_body(geom, X, T, B, label, node_only, on_skin, node_d):
     """A bone left without tets gets the deepest free tet that is nearer it than any other bone
     and touches neither the skin nor a neighbour of another bone's node; where none exists
     (coarse meshes: a distal phalanx between its DIP and the skin) it becomes a rigid body of
-    its innermost interior node near it. Nearest this bone, not merely nearest of what is left: at 8 mm
-    the deepest free tet of a distal phalanx lay 40-80 mm away in the palm, so its DIP torque
-    turned palm fat and the fingertip had no bone. Returns True if anything changed."""
+    its innermost interior node near it. Nearest this bone, not merely nearest of what is
+    left: at 8 mm the deepest free tet of a distal phalanx lay 40-80 mm away in the palm, so
+    its DIP torque turned palm fat and the fingertip had no bone. Returns True if anything
+    changed."""
     changed = False
     for b in range(B.shape[1]):
         if (label == b).any() or len(node_only.get(b, ())) > 0:
