@@ -6,7 +6,13 @@ self contact):
 - ``surface``: secondary nodes against a main surface of triangles (rigid or deformable). A node
   penetrates a triangle when its projection falls inside the triangle (tolerance 1e-3 in
   barycentric coordinates) and it lies behind the triangle's outward face by 0 < pen <= depth
-  (pen = gap - n.(x - x_a)); of several, the smallest penetration wins.
+  (pen = gap - n.(x - x_a)); of several, the smallest penetration wins. A node that was on a
+  face and slides past its edge into the wedge under a concave crease (or corner) of the main
+  surface projects into no face there; while it is behind every face round the face's nearest
+  edge point c (or vertex), it meets c: pen = gap + |c - x| along (c - x) / |c - x|, which equals
+  the face's pen and normal at the wedge's border, so the force is continuous across the crease
+  (without it a thenar-fold node's force vanished one step past the edge and the relaxation
+  froze on the chatter). Past a convex edge the node is in front of a face round it: no force.
 - ``self``: the same with one surface as both sides (skin on skin); a node never meets the
   triangles of its own neighbourhood (triangles that touch the node or one of its edge
   neighbours), and only triangles that face it (node normal . face normal < 0).
@@ -553,6 +559,89 @@ def _barycentric(e1, e2, d):
 
 
 @njit(cache=True)
+def _closest_on_edges(node_x, a, b, c, p, w):
+    """Squared distance from node p to the nearest point of the edges of triangle (a, b, c);
+    its barycentric weights into w (3,)."""
+    best = np.inf
+    for e in range(3):
+        i = a if e == 0 else (b if e == 1 else c)
+        j = b if e == 0 else (c if e == 1 else a)
+        ee = 0.0
+        de = 0.0
+        for k in range(3):
+            ek = node_x[j, k] - node_x[i, k]
+            ee += ek * ek
+            de += (node_x[p, k] - node_x[i, k]) * ek
+        t = min(max(de / ee, 0.0), 1.0) if ee > 0.0 else 0.0
+        d2 = 0.0
+        for k in range(3):
+            q = node_x[i, k] + t * (node_x[j, k] - node_x[i, k]) - node_x[p, k]
+            d2 += q * q
+        if d2 < best:
+            best = d2
+            w[0] = 0.0
+            w[1] = 0.0
+            w[2] = 0.0
+            w[e] = 1.0 - t
+            w[(e + 1) % 3] = t
+    return best
+
+
+@njit(cache=True)
+def _behind_all(node_x, tris, tri_start, tri_index, p, i, j):
+    """True if node p lies behind the plane of every triangle round the edge (i, j), or round
+    the vertex i when j < 0: inside the surface there (a concave crease or corner), not outside
+    a convex one."""
+    for q in range(tri_start[i], tri_start[i + 1]):
+        t = tri_index[q]
+        a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+        if j >= 0 and a != j and b != j and c != j:
+            continue
+        n0 = ((node_x[b, 1] - node_x[a, 1]) * (node_x[c, 2] - node_x[a, 2])
+              - (node_x[b, 2] - node_x[a, 2]) * (node_x[c, 1] - node_x[a, 1]))
+        n1 = ((node_x[b, 2] - node_x[a, 2]) * (node_x[c, 0] - node_x[a, 0])
+              - (node_x[b, 0] - node_x[a, 0]) * (node_x[c, 2] - node_x[a, 2]))
+        n2 = ((node_x[b, 0] - node_x[a, 0]) * (node_x[c, 1] - node_x[a, 1])
+              - (node_x[b, 1] - node_x[a, 1]) * (node_x[c, 0] - node_x[a, 0]))
+        g = (n0 * (node_x[p, 0] - node_x[a, 0]) + n1 * (node_x[p, 1] - node_x[a, 1])
+             + n2 * (node_x[p, 2] - node_x[a, 2]))
+        if g >= 0.0:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _past_edge(node_x, tris, tri_start, tri_index, t, s, gap, depth, bn, bw, e1, e2, d):
+    """Penetration (0: none) of node s that was on triangle t and now projects outside it,
+    into the wedge under a concave crease: gap + |c - x| to the nearest edge point c of t, if
+    the node is behind every face round c; its direction into bn and c's weights into bw."""
+    a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+    for j in range(3):
+        e1[j] = node_x[b, j] - node_x[a, j]
+        e2[j] = node_x[c, j] - node_x[a, j]
+        d[j] = node_x[s, j] - node_x[a, j]
+    ok, v, u = _barycentric(e1, e2, d)
+    if not ok or not (v < -_BARY_TOL or u < -_BARY_TOL or v + u > 1.0 + _BARY_TOL):
+        return 0.0
+    dist = np.sqrt(_closest_on_edges(node_x, a, b, c, s, bw))
+    if not 0.0 < gap + dist <= depth or dist <= 0.0:
+        return 0.0
+    fi, fj = -1, -1
+    for m in range(3):
+        if bw[m] > 0.0:
+            if fi < 0:
+                fi = tris[t, m]
+            else:
+                fj = tris[t, m]
+    if not _behind_all(node_x, tris, tri_start, tri_index, s, fi, fj):
+        return 0.0
+    for j in range(3):
+        q = bw[0] * node_x[a, j] + bw[1] * node_x[b, j] + bw[2] * node_x[c, j]
+        bn[j] = (q - node_x[s, j]) / dist
+    return gap + dist
+
+
+@njit(cache=True)
 def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_start, cand_tri,
                     mu, gap, depth, self_contact, tri_start, tri_index, stick_tri, stick_w,
                     fn_out, pen_out, tri_out, node_area, node_fn, node_pen, reaction, work,
@@ -622,6 +711,12 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
             bw[0] = 1.0 - u - v
             bw[1] = v
             bw[2] = u
+        if best < 0 and tri_out[i] >= 0:
+            pe = _past_edge(node_x, tris, tri_start, tri_index, tri_out[i], s, gap, depth, bn,
+                            bw, e1, e2, d)
+            if pe > 0.0:
+                best = tri_out[i]
+                best_pen = pe
         if best >= 0:
             # variable gap: the first penetration seen is the node's offset, which shrinks
             # as the node moves out (0 and no offset for a constant gap)

@@ -1,0 +1,108 @@
+"""A node under a concave crease of the main surface: continuous force across the crease.
+
+Problem: the main surface is a V-shaped valley z = |x| tan(a) along y (a = 30 deg), outward
+normals into the valley: face A (x < 0) n_A = (sin a, 0, cos a), face B (x > 0) n_B =
+(-sin a, 0, cos a). One node slides at depth d = 0.2 mm below the crease, along (x0, 0, -d)
+from x0 = -0.4 to 0.4 mm; penalty k = 3 kN/mm, gap 0. Exact answer of node-to-surface penalty
+contact with the crease's edge:
+- foot of the node on A (x0 <= -d tan a): F = k pen_A n_A, pen_A = d cos a - x0 sin a;
+- in the wedge between the two faces' normal prisms (|x0| < d tan a) the node projects into
+  neither face and the nearest surface point is the crease line c = (0, 0, 0):
+  F = k (c - x) = k (-x0, 0, d);
+- on B, by symmetry.
+At x0 = -d tan a both give k (d tan a, 0, d): the force is continuous. A projection-only contact
+gives zero in the wedge, a jump of k d / cos a = 0.69 kN at its border, and a relaxation with
+such a node froze (README, "Torque magnitude"). The edge force is for a node that slid there
+from a face: one placed in the wedge from nowhere meets nothing (no face claims it).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from gripcomfort.solver.contact import ContactBuilder, contact_forces_arrays
+
+K = 3.0
+D = 0.2
+A = math.radians(30.0)
+L, W = 4.0, 3.0
+
+
+def _valley():
+    h = L * math.tan(A)
+    P = np.array([[-L, -W, h], [0.0, -W, 0.0], [0.0, W, 0.0], [-L, W, h],
+                  [L, -W, h], [L, W, h]])
+    # outward (into the valley) by the right-hand order
+    tris = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    return P, tris
+
+
+def _forces(path):
+    """Force on the node at each x0 of `path`, one contact state along the way."""
+    P, tris = _valley()
+    x = np.vstack([P, [[path[0], 0.0, -D]]])
+    cb = ContactBuilder()
+    cb.add_surface([len(P)], tris, stiffness=K, depth=2.0)
+    c = cb.finalize(x)
+    cs = c.make_state()
+    out = []
+    for x0 in path:
+        x[len(P), 0] = x0
+        f = np.zeros_like(x)
+        contact_forces_arrays(c, cs, x, f)
+        out.append(f[len(P)].copy())
+    return np.array(out)
+
+
+def _exact(x0):
+    s, co = math.sin(A), math.cos(A)
+    if x0 <= -D * math.tan(A):
+        return K * (D * co - x0 * s) * np.array([s, 0.0, co])
+    if x0 >= D * math.tan(A):
+        return K * (D * co + x0 * s) * np.array([-s, 0.0, co])
+    return K * np.array([-x0, 0.0, D])
+
+
+PATH = np.linspace(-0.4, 0.4, 161)                 # step 5 um
+
+
+@pytest.mark.parametrize("path", [PATH, PATH[::-1]], ids=["from A", "from B"])
+def test_sliding_across_the_crease_gives_the_exact_force(path):
+    F = _forces(path)
+    exact = np.array([_exact(x0) for x0 in path])
+    # the 1e-3 barycentric tolerance lets a face act a few um past its edge, where the two
+    # laws differ by at most k times that
+    assert np.abs(F - exact).max() < 0.02 * K * D
+    # continuous: the exact force changes by at most k per mm of x0 (a missing crease force
+    # jumps by k d / cos a = 0.69 kN, 46 times this bound)
+    assert np.abs(np.diff(F, axis=0)).max() <= 2.0 * K * abs(path[1] - path[0])
+
+
+def test_a_node_placed_in_the_wedge_meets_nothing():
+    assert _forces([0.0]) == pytest.approx(np.zeros((1, 3)), abs=1e-15)
+
+
+def test_a_node_past_a_convex_edge_meets_nothing():
+    """The valley mirrored into a ridge (z = -|x| tan a, normals up and out): a node that slides
+    0.2 mm under face A's plane (z = x tan a - 0.2) on past the ridge's edge comes out through
+    face B (z = -x tan a) at x0 = 0.1 / tan a = 0.17 mm; from there on it is outside the solid,
+    in front of B, and meets nothing."""
+    P, tris = _valley()
+    P[:, 2] *= -1.0                  # mirrored: the right-hand normals point up again
+    cb = ContactBuilder()
+    x = np.vstack([P, [[-0.4, 0.0, 0.0]]])
+    cb.add_surface([len(P)], tris, stiffness=K, depth=2.0)
+    c = cb.finalize(x)
+    cs = c.make_state()
+    outside = 0
+    for x0 in np.linspace(-0.4, 0.4, 161):
+        x[len(P)] = [x0, 0.0, x0 * math.tan(A) - 0.2]
+        f = np.zeros_like(x)
+        contact_forces_arrays(c, cs, x, f)
+        if x0 < 0.0:
+            assert f[len(P), 2] > 0.0                 # under face A: pushed out
+        elif x[len(P), 2] > -x0 * math.tan(A):
+            outside += 1
+            assert not f[len(P)].any(), (x0, f[len(P)])
+    assert outside > 40
