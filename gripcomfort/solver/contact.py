@@ -587,6 +587,18 @@ def _closest_on_edges(node_x, a, b, c, p, w):
     return best
 
 
+@njit(cache=True, inline="always")
+def _tri_normal(node_x, a, b, c):
+    """(x_b - x_a) x (x_c - x_a): triangle (a, b, c)'s right-hand normal, twice its area long."""
+    ux = node_x[b, 0] - node_x[a, 0]
+    uy = node_x[b, 1] - node_x[a, 1]
+    uz = node_x[b, 2] - node_x[a, 2]
+    vx = node_x[c, 0] - node_x[a, 0]
+    vy = node_x[c, 1] - node_x[a, 1]
+    vz = node_x[c, 2] - node_x[a, 2]
+    return uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+
+
 @njit(cache=True)
 def _behind_all(node_x, tris, tri_start, tri_index, p, i, j):
     """True if node p lies behind the plane of every triangle round the edge (i, j), or round
@@ -597,12 +609,7 @@ def _behind_all(node_x, tris, tri_start, tri_index, p, i, j):
         a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
         if j >= 0 and a != j and b != j and c != j:
             continue
-        n0 = ((node_x[b, 1] - node_x[a, 1]) * (node_x[c, 2] - node_x[a, 2])
-              - (node_x[b, 2] - node_x[a, 2]) * (node_x[c, 1] - node_x[a, 1]))
-        n1 = ((node_x[b, 2] - node_x[a, 2]) * (node_x[c, 0] - node_x[a, 0])
-              - (node_x[b, 0] - node_x[a, 0]) * (node_x[c, 2] - node_x[a, 2]))
-        n2 = ((node_x[b, 0] - node_x[a, 0]) * (node_x[c, 1] - node_x[a, 1])
-              - (node_x[b, 1] - node_x[a, 1]) * (node_x[c, 0] - node_x[a, 0]))
+        n0, n1, n2 = _tri_normal(node_x, a, b, c)
         g = (n0 * (node_x[p, 0] - node_x[a, 0]) + n1 * (node_x[p, 1] - node_x[a, 1])
              + n2 * (node_x[p, 2] - node_x[a, 2]))
         if g >= 0.0:
@@ -666,9 +673,7 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                 e1[j] = node_x[b, j] - node_x[a, j]
                 e2[j] = node_x[c, j] - node_x[a, j]
                 d[j] = node_x[s, j] - node_x[a, j]
-            nrm[0] = e1[1] * e2[2] - e1[2] * e2[1]
-            nrm[1] = e1[2] * e2[0] - e1[0] * e2[2]
-            nrm[2] = e1[0] * e2[1] - e1[1] * e2[0]
+            nrm[0], nrm[1], nrm[2] = _tri_normal(node_x, a, b, c)
             area2 = np.sqrt(nrm[0] ** 2 + nrm[1] ** 2 + nrm[2] ** 2)
             if area2 <= 0.0:
                 continue
@@ -689,18 +694,10 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                         nn[j] = 0.0
                     for q in range(tri_start[s], tri_start[s + 1]):
                         tt = tri_index[q]
-                        p0 = tris[tt, 0]
-                        p1 = tris[tt, 1]
-                        p2 = tris[tt, 2]
-                        ax = node_x[p1, 0] - node_x[p0, 0]
-                        ay = node_x[p1, 1] - node_x[p0, 1]
-                        az = node_x[p1, 2] - node_x[p0, 2]
-                        bx = node_x[p2, 0] - node_x[p0, 0]
-                        by = node_x[p2, 1] - node_x[p0, 1]
-                        bz = node_x[p2, 2] - node_x[p0, 2]
-                        nn[0] += ay * bz - az * by
-                        nn[1] += az * bx - ax * bz
-                        nn[2] += ax * by - ay * bx
+                        m0, m1, m2 = _tri_normal(node_x, tris[tt, 0], tris[tt, 1], tris[tt, 2])
+                        nn[0] += m0
+                        nn[1] += m1
+                        nn[2] += m2
                     have_nn = True
                 if nn[0] * nrm[0] + nn[1] * nrm[1] + nn[2] * nrm[2] >= 0.0:
                     continue

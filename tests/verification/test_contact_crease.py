@@ -38,21 +38,28 @@ def _valley():
     return P, tris
 
 
-def _forces(path):
-    """Force on the node at each x0 of `path`, one contact state along the way."""
-    P, tris = _valley()
-    x = np.vstack([P, [[path[0], 0.0, -D]]])
+def _forces(points, P=None):
+    """Force on the node moved through `points` over the valley's triangles (corners `P`, the
+    valley's by default), one contact state along the way."""
+    P0, tris = _valley()
+    P = P0 if P is None else P
+    points = np.asarray(points, float)
+    x = np.vstack([P, points[:1]])
     cb = ContactBuilder()
     cb.add_surface([len(P)], tris, stiffness=K, depth=2.0)
     c = cb.finalize(x)
     cs = c.make_state()
     out = []
-    for x0 in path:
-        x[len(P), 0] = x0
+    for point in points:
+        x[len(P)] = point
         f = np.zeros_like(x)
         contact_forces_arrays(c, cs, x, f)
         out.append(f[len(P)].copy())
     return np.array(out)
+
+
+def _under_crease(path):
+    return [(x0, 0.0, -D) for x0 in path]
 
 
 def _exact(x0):
@@ -69,7 +76,7 @@ PATH = np.linspace(-0.4, 0.4, 161)                 # step 5 um
 
 @pytest.mark.parametrize("path", [PATH, PATH[::-1]], ids=["from A", "from B"])
 def test_sliding_across_the_crease_gives_the_exact_force(path):
-    F = _forces(path)
+    F = _forces(_under_crease(path))
     exact = np.array([_exact(x0) for x0 in path])
     # the 1e-3 barycentric tolerance lets a face act a few um past its edge, where the two
     # laws differ by at most k times that
@@ -80,7 +87,7 @@ def test_sliding_across_the_crease_gives_the_exact_force(path):
 
 
 def test_a_node_placed_in_the_wedge_meets_nothing():
-    assert _forces([0.0]) == pytest.approx(np.zeros((1, 3)), abs=1e-15)
+    assert _forces(_under_crease([0.0])) == pytest.approx(np.zeros((1, 3)), abs=1e-15)
 
 
 def test_a_node_past_a_convex_edge_meets_nothing():
@@ -88,21 +95,11 @@ def test_a_node_past_a_convex_edge_meets_nothing():
     0.2 mm under face A's plane (z = x tan a - 0.2) on past the ridge's edge comes out through
     face B (z = -x tan a) at x0 = 0.1 / tan a = 0.17 mm; from there on it is outside the solid,
     in front of B, and meets nothing."""
-    P, tris = _valley()
-    P[:, 2] *= -1.0                  # mirrored: the right-hand normals point up again
-    cb = ContactBuilder()
-    x = np.vstack([P, [[-0.4, 0.0, 0.0]]])
-    cb.add_surface([len(P)], tris, stiffness=K, depth=2.0)
-    c = cb.finalize(x)
-    cs = c.make_state()
-    outside = 0
-    for x0 in np.linspace(-0.4, 0.4, 161):
-        x[len(P)] = [x0, 0.0, x0 * math.tan(A) - 0.2]
-        f = np.zeros_like(x)
-        contact_forces_arrays(c, cs, x, f)
-        if x0 < 0.0:
-            assert f[len(P), 2] > 0.0                 # under face A: pushed out
-        elif x[len(P), 2] > -x0 * math.tan(A):
-            outside += 1
-            assert not f[len(P)].any(), (x0, f[len(P)])
-    assert outside > 40
+    ridge = _valley()[0] * [1.0, 1.0, -1.0]    # mirrored: the right-hand normals point up again
+    path = np.linspace(-0.4, 0.4, 161)
+    points = np.column_stack([path, np.zeros_like(path), path * math.tan(A) - 0.2])
+    F = _forces(points, ridge)
+    assert (F[path < 0.0, 2] > 0.0).all()                  # under face A: pushed out
+    outside = (path >= 0.0) & (points[:, 2] > -path * math.tan(A))
+    assert not F[outside].any(), F[outside]
+    assert outside.sum() > 40
