@@ -422,8 +422,15 @@ def seat_cylinder(obj, skin_x, gap_mm=0.5):
 # grasp_offset 0.3: the fingers then curl round it with MCPs 33-57 deg and PIPs 45-80 (at 0.15 the
 # palm skin at the index MCP meets the handle at 5-12 deg of flexion, and the index touches with
 # its tip).
+# The pre-grasp posture also seats the handle higher, 4 mm off the palm skin: every MCP closes
+# until the distal palm pad it rolls (regions 15-18) is 0.5 mm from the handle, so a handle
+# seated 0.5 mm off stopped the MCPs before the proximal phalanges came near it. 8 mm matrix
+# with the pre-grasp gap of 1 mm and PIP cap of 95 deg, seat 2 / 3 / 4 mm: region 5 loaded in
+# 33 / 49 / 60 of 60 cases, the proximal phalanges' share of the contact force 2 / 4 / 6 %, the
+# palm's 51 / 49 / 45 % (seat 0.5 with the 3 mm gap and 80 deg cap before: 0 of 60, 0 %, 54 %;
+# seat 4 with those: 2 of 60); at 6 mm cases stop converging (D40-p05-M3-index_middle).
 PLACEMENT = {"incline_deg": 10.0, "grasp_offset": 0.15, "seat_gap_mm": 0.5}
-PREGRASP_OFFSET = 0.3
+PREGRASP_PLACEMENT = {"grasp_offset": 0.3, "seat_gap_mm": 4.0}
 
 
 def place_for_grasp(obj, hand, diameter_mm, spec=None, seat_on_palm=False):
@@ -435,7 +442,7 @@ def place_for_grasp(obj, hand, diameter_mm, spec=None, seat_on_palm=False):
     pre-grasp posture lifts round the handle). `spec` (a matrix [object] table) may override
     any key of `PLACEMENT`.
     """
-    p = dict(PLACEMENT, **({"grasp_offset": PREGRASP_OFFSET} if seat_on_palm else {}))
+    p = dict(PLACEMENT, **(PREGRASP_PLACEMENT if seat_on_palm else {}))
     p.update({k: float(v) for k, v in (spec or {}).items() if k in PLACEMENT})
     where = palm_contact(hand)
     where["x_contact"] = grasp_x(hand, diameter_mm, p["grasp_offset"])

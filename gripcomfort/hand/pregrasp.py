@@ -1,4 +1,4 @@
-"""The pre-grasp posture: the hand re-posed, stress-free, a few millimetres clear of the object.
+"""The pre-grasp posture: the hand re-posed, stress-free, a millimetre clear of the object.
 
 Why: the hand is meshed flat (that is where Table 1's dimensions are measured), but a flat hand
 closed by the paper's joint torques does not wrap a cylinder. Bending the fat of a flat hand
@@ -10,7 +10,7 @@ posture — which holds for a model whose tissue is unstressed near that posture
 (Poser) hand model is. So each case's hand is re-posed into the posture a hand takes just
 before it closes on the object: every digit curled, joint by joint from proximal to distal,
 until its skin is `gap_mm` from the object (the thumb also from the fingers). That posture is
-the mesh's reference (zero stress); the joint torques then close the last millimetres and press.
+the mesh's reference (zero stress); the joint torques then close the last millimetre and press.
 One posture per hand, diameter and thumb position: the thumb is placed at its position across
 the fingers where a posture clear of the handle, the fingers and the palm reaches it.
 
@@ -38,7 +38,10 @@ from gripcomfort.hand.posture import (THUMB_POSITIONS, blend, blend_weights, bon
                                      linear_blend)
 from gripcomfort.hand.skeleton import FINGERS, Joint
 
-GAP_MM = 3.0          # skin to object (and thumb to finger) clearance of the pre-grasp posture
+# Skin to object (and thumb to finger) clearance of the pre-grasp posture. 1, not 3: from 3 mm
+# off the handle the torques closed the fingers onto their tips and the palm, the proximal
+# phalanges never reached it (8 mm matrix: region 5 loaded in 0 of 60 cases).
+GAP_MM = 1.0
 STEP_DEG = 1.0        # closing increment of the joint-by-joint search
 CREASE_MM = 12.0      # skin this close to a joint centre is its flexion crease
 TOUCH_MM = 0.5        # the crease (and the thumb base) may come this close to the object
@@ -61,8 +64,9 @@ THUMB_GRID_ROLL = (0.0, 20.0, 40.0)
 LOAD_CM_Y_DEG = 15.0
 # Flexion caps of the search (deg): short of the anatomical limits, where a real grip stops.
 # MCP 60, not 70: at 70 the palmar fat folds at the little MCP (5 mm oblique matrix, p5 hand)
-# into slivers that stall the first load increment; no default-matrix posture reaches 60.
-CAPS = {"mcp": 60.0, "pip": 80.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
+# into slivers that stall the first load increment. PIP 95, not 80: round a 40 mm handle the
+# index to ring PIPs stopped at 80 with their middle phalanges 5-10 mm off it (anatomical 100).
+CAPS = {"mcp": 60.0, "pip": 95.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
 MIN_VOLUME_RATIO = 0.01  # the untangling aims at this share of each element's rest volume
 RATE_DROP = 100.0      # one this much stiffer (`tet_rates`) than the flat mesh's median too
 RATE_NEEDLE = 1.0e4    # and one this much even if it leaves a skin node on the membrane alone

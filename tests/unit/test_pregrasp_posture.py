@@ -21,9 +21,22 @@ def case():
 
 
 def test_fingers_curl_round_the_handle(case):
+    """MCP + PIP + DIP over 100 deg round the 60 mm handle (measured 115-141)."""
     _, _, angles, _ = case
     for f in ("index", "middle", "ring", "little"):
-        assert angles[f"{f}_pip"] > 30.0, angles
+        assert sum(angles[f"{f}_{j}"] for j in ("mcp", "pip", "dip")) > 100.0, angles
+
+
+def test_phalanges_come_near_the_handle(case):
+    """Every finger's distal and middle phalanx, and the index proximal phalanx (region 5, one
+    the comfort regression reads), within 2 mm of the handle: the torques close that last gap.
+    From 3 mm off, with the handle seated 0.5 mm off the palm, the proximal phalanges never
+    reached it (issue 8); measured here 0.7-1.4 mm."""
+    _, obj, _, pose = case
+    tris, reg = np.asarray(pose.skin_tris), np.asarray(pose.skin_region)
+    for r in (3, 4, 5, 6, 7, 9, 10, 12, 13):
+        nodes = np.unique(tris[reg == r])
+        assert 0.0 < P.cylinder_clearance(pose.node_x[nodes], obj.cylinder).min() < 2.0, r
 
 
 def test_reposed_mesh_is_valid_and_clear_of_the_handle(case):
