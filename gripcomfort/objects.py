@@ -419,16 +419,16 @@ def seat_cylinder(obj, skin_x, gap_mm=0.5):
 # estimated torques, merged solver: both converge in ~15 s, MCPs 13-15 deg, no distal pad
 # touches, the thumb stays at its rest angles with its proximal phalanx on the cylinder), so the
 # default stays 10 deg. The pre-grasp posture (seat_on_palm) puts the handle further proximal,
-# grasp_offset 0.3: the fingers then curl round it with MCPs 33-57 deg and PIPs 45-80 (at 0.15 the
-# palm skin at the index MCP meets the handle at 5-12 deg of flexion, and the index touches with
-# its tip).
+# grasp_offset 0.3: the fingers then curl round it (8 mm matrix: MCPs 54-60 deg, PIPs 22-89; at
+# 0.15 the palm skin at the index MCP meets the handle at 5-12 deg of flexion, and the index
+# touches with its tip).
 # The pre-grasp posture also seats the handle higher, 4 mm off the palm skin: every MCP closes
 # until the distal palm pad it rolls (regions 15-18) is 0.5 mm from the handle, so a handle
 # seated 0.5 mm off stopped the MCPs before the proximal phalanges came near it. 8 mm matrix
 # with the pre-grasp gap of 1 mm and PIP cap of 95 deg, seat 2 / 3 / 4 mm: region 5 loaded in
 # 33 / 49 / 60 of 60 cases, the proximal phalanges' share of the contact force 2 / 4 / 6 %, the
 # palm's 51 / 49 / 45 % (seat 0.5 with the 3 mm gap and 80 deg cap before: 0 of 60, 0 %, 54 %;
-# seat 4 with those: 2 of 60); at 6 mm cases stop converging (D40-p05-M3-index_middle).
+# seat 4 with those: 2 of 60); seated 6 mm off, cases stop converging (D40-p05-M3-index_middle).
 PLACEMENT = {"incline_deg": 10.0, "grasp_offset": 0.15, "seat_gap_mm": 0.5}
 PREGRASP_PLACEMENT = {"grasp_offset": 0.3, "seat_gap_mm": 4.0}
 
