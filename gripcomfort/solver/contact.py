@@ -673,7 +673,10 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                 e1[j] = node_x[b, j] - node_x[a, j]
                 e2[j] = node_x[c, j] - node_x[a, j]
                 d[j] = node_x[s, j] - node_x[a, j]
-            nrm[0], nrm[1], nrm[2] = _tri_normal(node_x, a, b, c)
+            # e1 x e2 from the edges just taken (`_tri_normal` would read node_x again)
+            nrm[0] = e1[1] * e2[2] - e1[2] * e2[1]
+            nrm[1] = e1[2] * e2[0] - e1[0] * e2[2]
+            nrm[2] = e1[0] * e2[1] - e1[1] * e2[0]
             area2 = np.sqrt(nrm[0] ** 2 + nrm[1] ** 2 + nrm[2] ** 2)
             if area2 <= 0.0:
                 continue
