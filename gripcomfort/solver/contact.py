@@ -15,7 +15,11 @@ self contact):
   froze on the chatter). Past a convex edge the node is in front of a face round it: no force.
 - ``self``: the same with one surface as both sides (skin on skin); a node never meets the
   triangles of its own neighbourhood (triangles that touch the node or one of its edge
-  neighbours), and only triangles that face it (node normal . face normal < 0).
+  neighbours), and only triangles that face it: with c = -(node normal . face normal) the
+  penalty is scaled by a smoothstep from 0 at c = 0 to 1 at c >= 0.5 (normals 120 deg apart).
+  With the bare sign test, a node in a tight skin fold behind a face perpendicular to it
+  (c ~ 0, 1 mm deep) was taken and dropped as c flickered round 0: its force jumped between 0
+  and 9 N every few steps and froze the relaxation of five 5 mm grasps.
 - ``cylinder``: an exact analytic cylinder (axis point, direction, radius, optional length
   range and a prescribed translation in time): distance and normal in closed form, no facets.
 
@@ -64,6 +68,7 @@ from numba import njit
 
 SURFACE, SELF, CYLINDER = "surface", "self", "cylinder"
 _BARY_TOL = 1e-3
+_FACING_FULL = 0.5    # self contact: full penalty from c = -(node normal . face normal) = 0.5
 
 
 def _tri_adjacency(tris, n_nodes):
@@ -600,6 +605,36 @@ def _tri_normal(node_x, a, b, c):
 
 
 @njit(cache=True)
+def _node_normal(node_x, tris, tri_start, tri_index, s, nn):
+    """Unit area-weighted normal of node s's own triangles into nn (zero if they have no area)."""
+    for j in range(3):
+        nn[j] = 0.0
+    for q in range(tri_start[s], tri_start[s + 1]):
+        t = tri_index[q]
+        m0, m1, m2 = _tri_normal(node_x, tris[t, 0], tris[t, 1], tris[t, 2])
+        nn[0] += m0
+        nn[1] += m1
+        nn[2] += m2
+    length = np.sqrt(nn[0] ** 2 + nn[1] ** 2 + nn[2] ** 2)
+    if length > 0.0:
+        for j in range(3):
+            nn[j] /= length
+
+
+@njit(cache=True)
+def _facing(nn, nrm):
+    """Self-contact weight of a face with unit normal nrm for a node with unit normal nn:
+    0 unless they oppose, a smoothstep up to 1 at c = -nn.nrm = _FACING_FULL."""
+    c = -(nn[0] * nrm[0] + nn[1] * nrm[1] + nn[2] * nrm[2])
+    if c <= 0.0:
+        return 0.0
+    if c >= _FACING_FULL:
+        return 1.0
+    r = c / _FACING_FULL
+    return r * r * (3.0 - 2.0 * r)
+
+
+@njit(cache=True)
 def _behind_all(node_x, tris, tri_start, tri_index, p, i, j):
     """True if node p lies behind the plane of every triangle round the edge (i, j), or round
     the vertex i when j < 0: inside the surface there (a concave crease or corner), not outside
@@ -663,6 +698,7 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
         s = sec[i]
         best = -1
         best_pen = np.inf
+        best_w = 1.0
         have_nn = False
         for kk in range(cand_start[i], cand_start[i + 1]):
             t = cand_tri[kk]
@@ -690,22 +726,17 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
             ok, v, u = _barycentric(e1, e2, d)
             if not ok or v < -_BARY_TOL or u < -_BARY_TOL or v + u > 1.0 + _BARY_TOL:
                 continue
+            wgt = 1.0
             if self_contact:
                 if not have_nn:
-                    # node normal: area-weighted normals of its own triangles
-                    for j in range(3):
-                        nn[j] = 0.0
-                    for q in range(tri_start[s], tri_start[s + 1]):
-                        tt = tri_index[q]
-                        m0, m1, m2 = _tri_normal(node_x, tris[tt, 0], tris[tt, 1], tris[tt, 2])
-                        nn[0] += m0
-                        nn[1] += m1
-                        nn[2] += m2
+                    _node_normal(node_x, tris, tri_start, tri_index, s, nn)
                     have_nn = True
-                if nn[0] * nrm[0] + nn[1] * nrm[1] + nn[2] * nrm[2] >= 0.0:
+                wgt = _facing(nn, nrm)
+                if wgt <= 0.0:
                     continue
             best = t
             best_pen = pen
+            best_w = wgt
             for j in range(3):
                 bn[j] = nrm[j]
             bw[0] = 1.0 - u - v
@@ -717,6 +748,17 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
             if pe > 0.0:
                 best = tri_out[i]
                 best_pen = pe
+                if self_contact:     # the face it slid off sets the weight
+                    if not have_nn:
+                        _node_normal(node_x, tris, tri_start, tri_index, s, nn)
+                    m0, m1, m2 = _tri_normal(node_x, tris[best, 0], tris[best, 1], tris[best, 2])
+                    length = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+                    best_w = 0.0
+                    if length > 0.0:
+                        nrm[0], nrm[1], nrm[2] = m0 / length, m1 / length, m2 / length
+                        best_w = _facing(nn, nrm)
+                    if best_w <= 0.0:
+                        best = -1
         if best >= 0:
             # variable gap: the first penetration seen is the node's offset, which shrinks
             # as the node moves out (0 and no offset for a constant gap)
@@ -733,7 +775,7 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
             pen_out[i] = 0.0
             tri_out[i] = -1
             continue
-        k = sec_k[i] + seg_k[best]  # one of the two is zero by construction
+        k = (sec_k[i] + seg_k[best]) * best_w  # sec_k or seg_k is zero by construction
         fn = k * best_pen
         energy += 0.5 * fn * best_pen
         for j in range(3):
