@@ -64,8 +64,12 @@ THUMB_GRID_ROLL = (0.0, 20.0, 40.0)
 LOAD_CM_Y_DEG = 15.0
 # Flexion caps of the search (deg): short of the anatomical limits, where a real grip stops.
 # MCP 60, not 70: at 70 the palmar fat folds at the little MCP (5 mm oblique matrix, p5 hand)
-# into slivers that stall the first load increment. PIP 95, not 80: round a 40 mm handle the
-# index to ring PIPs stopped at 80 with their middle phalanges 5-10 mm off it (anatomical 100).
+# into slivers that stall the first load increment. 70 for the index to ring MCPs only: the
+# 8 mm matrix converges 60/60 and the proximal phalanges carry 9 % of the force (6 % at 60),
+# but at 5 mm 4 of 46 p5 cases freeze, a skin node held on the edge between two faces of a
+# fold that alternate as its nearest face (solver/contact.py picks one). PIP 95, not 80:
+# round a 40 mm handle the index to ring PIPs stopped at 80 with their middle phalanges
+# 5-10 mm off it (anatomical 100).
 CAPS = {"mcp": 60.0, "pip": 95.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
 MIN_VOLUME_RATIO = 0.01  # the untangling aims at this share of each element's rest volume
 RATE_DROP = 100.0      # one this much stiffer (`tet_rates`) than the flat mesh's median too
