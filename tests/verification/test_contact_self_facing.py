@@ -59,6 +59,12 @@ def _force_on_s(phi):
 PHI = np.radians(np.linspace(0.0, 120.0, 241))              # step 0.5 deg
 
 
+@pytest.fixture(scope="module")
+def F():
+    """Force on s at every angle of PHI."""
+    return np.array([_force_on_s(phi) for phi in PHI])
+
+
 def test_the_fan_normal_is_what_the_problem_says():
     P, tris = _model(0.7)
     a, b, c = P[tris[1]]
@@ -66,8 +72,7 @@ def test_the_fan_normal_is_what_the_problem_says():
     assert n / np.linalg.norm(n) == pytest.approx([math.sin(0.7), 0.0, -math.cos(0.7)])
 
 
-def test_force_follows_the_facing_weight():
-    F = np.array([_force_on_s(phi) for phi in PHI])
+def test_force_follows_the_facing_weight(F):
     exact = np.array([[0.0, 0.0, K * PEN * _weight(math.cos(phi))] for phi in PHI])
     assert np.abs(F - exact).max() < 1e-9
     # squarely facing: the full penalty; perpendicular and beyond: none
@@ -75,8 +80,7 @@ def test_force_follows_the_facing_weight():
     assert np.abs(F[PHI >= math.pi / 2]).max() < 1e-12       # (cos 90 deg = 6e-17)
 
 
-def test_force_is_continuous_as_the_normals_turn():
-    F = np.array([_force_on_s(phi) for phi in PHI])
+def test_force_is_continuous_as_the_normals_turn(F):
     # |dw/dphi| <= 1.5 / 0.5 (max slope of the smoothstep in r, times dr/dc) per rad; the sign
     # test jumps by k pen = 0.6 kN at 90 deg, 76 times this bound
     bound = 1.05 * K * PEN * 3.0 * (PHI[1] - PHI[0])
