@@ -214,23 +214,28 @@ def bench_grasp():
 
 
 def bench_matrix(mesh_size_mm=None, jobs=2):
-    """The whole default matrix, `gripcomfort run --matrix --jobs 2`, wall seconds (render and
-    solve separately) at the CI mesh (8 mm; GRIPCOMFORT_BENCH_MATRIX_MM=5 for the paper's mesh,
-    target under 30 minutes)."""
+    """The whole default matrix, `gripcomfort run --matrix --jobs 2`, wall seconds (the render
+    alone, then the whole run: render, solve, thumb tuning) at the CI mesh (8 mm;
+    GRIPCOMFORT_BENCH_MATRIX_MM=5 for the paper's mesh, target under 30 minutes). The run's
+    directory is kept where GRIPCOMFORT_BENCH_MATRIX_OUT says (default: a temporary one)."""
+    import pandas as pd
+
     from gripcomfort.conditions import Matrix
     from gripcomfort.pipeline import render_matrix, run_matrix
 
     h = float(mesh_size_mm or os.environ.get("GRIPCOMFORT_BENCH_MATRIX_MM", 8.0))
     m = Matrix.load(overrides={"mesh_size_mm": h})
+    keep = os.environ.get("GRIPCOMFORT_BENCH_MATRIX_OUT")
     with tempfile.TemporaryDirectory() as tmp:
+        run_dir = Path(keep) if keep else Path(tmp) / "run"
         t0 = time.perf_counter()
-        render_matrix(m, Path(tmp) / "render")
+        render_matrix(m, Path(tmp) / "render", jobs=jobs)
         render_s = time.perf_counter() - t0
         t0 = time.perf_counter()
-        run_matrix(m, Path(tmp) / "run", jobs=jobs, progress=lambda *a: None)
+        run_matrix(m, run_dir, jobs=jobs, progress=lambda *a: None)
         wall = time.perf_counter() - t0
-        import pandas as pd
-        df = pd.read_csv(Path(tmp) / "run" / "dataset.csv")
+        df = pd.read_csv(run_dir / "dataset.csv")
+    tries = df["thumb_tries"].fillna(0) if "thumb_tries" in df else pd.Series(0, index=df.index)
     return {f"matrix_{h:g}mm_jobs": jobs, f"matrix_{h:g}mm_render_s": render_s,
             f"matrix_{h:g}mm_wall_s": wall, f"matrix_{h:g}mm_cases": int(len(df)),
             f"matrix_{h:g}mm_converged": int(df["converged"].sum()),
@@ -239,7 +244,10 @@ def bench_matrix(mesh_size_mm=None, jobs=2):
             f"matrix_{h:g}mm_penetration_ok": int(df["penetration_ok"].sum()),
             f"matrix_{h:g}mm_max_penetration_mm": float(df["max_penetration_mm"].max()),
             f"matrix_{h:g}mm_thumb_ok": int(df["thumb_ok"].sum()),
-            f"matrix_{h:g}mm_sanity_ok": int(df["sanity_ok"].sum())}
+            f"matrix_{h:g}mm_sanity_ok": int(df["sanity_ok"].sum()),
+            # cases solved again by the thumb tuning (thumb_tries), and the solves it added
+            f"matrix_{h:g}mm_thumb_tuned_cases": int((tries > 0).sum()),
+            f"matrix_{h:g}mm_thumb_tuning_solves": int(tries.sum())}
 
 
 if __name__ == "__main__":

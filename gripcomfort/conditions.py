@@ -32,10 +32,10 @@ PARAMETERS = {
     "start_posture": "pregrasp",
     # How the pre-grasp search places the thumb (hand/pregrasp.py): "rest" by where its tip lies
     # in the pre-grasp posture; "loaded" by where the torques take it, the metacarpal's roll
-    # searched too (more thumbs at their position and on the handle; decks/matrix_oblique.toml)
+    # searched too (more thumbs at their position and on the handle; the bundled decks/matrix.toml)
     "thumb_search": "rest",
     # Largest thumb CM palmar abduction (deg) the pre-grasp search tries (hand/pregrasp.py; the
-    # joint's limit is 60). An oblique handle (decks/matrix_oblique.toml) needs 60.
+    # joint's limit is 60). An oblique handle (the bundled decks/matrix.toml) needs 60.
     "thumb_cm_y_max_deg": 40.0,
     # Per-digit factors on every joint torque of that digit (the thumb's includes its CM), and an
     # extra factor on the two thumb CM torques (gripcomfort.torques.condition_torques).
@@ -45,6 +45,12 @@ PARAMETERS = {
     "torque_scale_ring": 1.0,
     "torque_scale_little": 1.0,
     "thumb_cm_torque_scale": 1.0,
+    # Added to the thumb position's swing angle (deg, torque_sets.toml [thumb]): turns the thumb
+    # CM moment from palmar (T_y) toward ulnar (T_z) for > 0 (gripcomfort.torques.thumb_cm_torques)
+    "thumb_swing_deg": 0.0,
+    # Solves more of a case whose thumb ended off its position, its swing turned toward it
+    # (gripcomfort.pipeline.tune_thumbs: the paper adjusted the thumb CM torques, §2.3.1); 0: none
+    "thumb_tries": 0,
     # Where along each phalanx the contact force acts in the torque estimate (0 proximal joint,
     # 1 distal joint; the paper: the middle).
     "moment_arm_fraction": 0.5,
@@ -59,6 +65,8 @@ PARAMETERS = {
 MAGNIFICATION_FROM_MM = 60.0   # torque_sets.toml estimate_diameter_mm
 FRACTIONS = ("moment_arm_fraction",)                         # 0 < value < 1
 ZERO_ALLOWED = ("friction_object", "friction_skin", "sensor_averaging_mm")
+SIGNED = ("thumb_swing_deg",)                                # any finite number
+RUN_ONLY = ("thumb_tries",)   # how a matrix is run, not what a case's deck holds
 FAT_MODELS = ("two_term_kpa", "printed")
 START_POSTURES = ("flat", "pregrasp")
 THUMB_SEARCHES = ("rest", "loaded")   # how hand/pregrasp.py places the thumb
@@ -302,6 +310,10 @@ def _check_parameters(params, fail):
         value = params[key]
         if default is None and value is None:
             continue
+        if isinstance(default, int) and not isinstance(default, bool):
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+                fail(f"{key}: expected a whole number >= 0, got {value!r}", key)
+            continue
         if isinstance(default, float) or default is None:
             if not _number(value):
                 fail(f"{key}: expected a finite number, got {value!r}", key)
@@ -309,7 +321,7 @@ def _check_parameters(params, fail):
                 fail(f"{key}: expected a fraction between 0 and 1 (exclusive), got {value!r}",
                      key)
             zero_ok = key in ZERO_ALLOWED or default is None
-            if value < 0 or (value == 0 and not zero_ok):
+            if key not in SIGNED and (value < 0 or (value == 0 and not zero_ok)):
                 fail(f"{key}: expected a {'non-negative' if zero_ok else 'positive'} number, "
                      f"got {value!r}", key)
     if params["start_posture"] not in START_POSTURES:

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from gripcomfort import __version__
+from gripcomfort.conditions import RUN_ONLY
 from gripcomfort.deck.model import Card, Deck, ElementBlock
 from gripcomfort.solver.materials import table3, table4
 from gripcomfort.units import kpa_to_gpa
@@ -272,8 +273,11 @@ def build_case(condition, hand, obj, torques):
               f"fat model {p['fat_model']} (Table 4 reading)",
               "reference posture " + ("flat" if not hand.rest_angles else "pre-grasp " + ", ".join(
                   f"{k} {v:.0f}" for k, v in sorted(hand.rest_angles.items()))),
-              "overrides " + (", ".join(f"{k}={v}" for k, v in sorted(condition.overrides.items()))
-                              or "none")]
+              "overrides " + (", ".join(f"{k}={v}" for k, v in sorted(condition.overrides.items())
+                                        if k not in RUN_ONLY) or "none")]
+    if float(p.get("thumb_swing_deg", 0.0)):     # the default leaves the header as it was
+        header.append(f"thumb CM swing {float(p['thumb_swing_deg']):+g} deg (the matrix's "
+                      "thumb_swing_deg and any tuning)")
     engine = [
         Card("/RUN", None, condition.case_id, {"id": 1, "Tstop": t_end}),
         Card("/TFILE", None, "", {"id": 0, "dt": t_end / 20}),

@@ -19,7 +19,7 @@ import json
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -83,8 +83,6 @@ def _pregrasp_pose(hand, weights, cylinder, thumb, label, done, search, cm_y_max
     """The hand re-posed round `cylinder` with the thumb at `thumb`: the first of the best
     `POSE_TRIES` candidate postures that poses without crushing too much; else the ValueError
     of the last. `done` caches poses by their angles (thumb positions often share one)."""
-    from dataclasses import replace
-
     from gripcomfort.hand import pregrasp
 
     try:
@@ -105,63 +103,151 @@ def _pregrasp_pose(hand, weights, cylinder, thumb, label, done, search, cm_y_max
     return error
 
 
-def render_matrix(matrix, out_dir, case_ids=None, progress=None):
-    """Write the decks of every selected condition; return [(condition, CaseFiles)]."""
-    from gripcomfort import objects, torques
-    from gripcomfort.deck.render import render
-    from gripcomfort.grasp import build_case
-    from gripcomfort.hand import build_hand, pregrasp
+def render_matrix(matrix, out_dir, case_ids=None, progress=None, renderer=None, jobs=1):
+    """Write the decks of every selected condition; return [(condition, CaseFiles)].
+    `renderer`: a `Renderer` whose hands and postures are re-used (one is made if None);
+    `jobs`: processes that pose the hands at once."""
+    renderer = Renderer(out_dir, progress) if renderer is None else renderer
+    conds = matrix.conditions(case_ids)
+    renderer.pose_all(conds, jobs)
+    return [(cond, renderer.render(cond)) for cond in conds]
 
-    out_dir = Path(out_dir)
-    hands, weights, poses, by_angles, out = {}, {}, {}, {}, []
-    for cond in matrix.conditions(case_ids):
+
+def _pose_group(hand, weights, cylinder, items):
+    """The pre-grasp postures of one hand round one handle: {pose key: posed hand or the
+    ValueError why not} for items [(pose key, thumb, label, search, cm_y_max_deg)]. Thumb
+    positions of one group often share a posture, posed once (`done`)."""
+    done = {}
+    return {pkey: _pregrasp_pose(hand, weights, cylinder, thumb, label, done, search, cm_y)
+            for pkey, thumb, label, search, cm_y in items}
+
+
+class Renderer:
+    """Renders conditions into decks under `out_dir`, keeping each hand and pre-grasp posture
+    it built for the next condition that needs it."""
+
+    def __init__(self, out_dir, progress=None):
+        self.out_dir, self.progress = Path(out_dir), progress
+        self.hands, self.weights, self.poses = {}, {}, {}
+
+    def _say(self, msg):
+        if self.progress:
+            self.progress(msg)
+
+    def _hand(self, cond):
+        from gripcomfort import torques
+        from gripcomfort.hand import build_hand
+
         key = (cond.hand, cond.mesh_size_mm)
-        if key not in hands:
-            if progress:
-                progress(f"building hand {cond.hand} at {cond.mesh_size_mm:g} mm")
+        if key not in self.hands:
+            self._say(f"building hand {cond.hand} at {cond.mesh_size_mm:g} mm")
             d = TABLE1[cond.hand]
             hand = build_hand((d.palm_length, d.finger_length, d.breadth), cond.mesh_size_mm)
-            hands[key] = (hand, torques.HandChain.from_skeleton(hand))
-            _write_flat_hand(flat_hand_path(out_dir, *key), hand)
-        hand, chain = hands[key]
+            self.hands[key] = (hand, torques.HandChain.from_skeleton(hand))
+            _write_flat_hand(flat_hand_path(self.out_dir, *key), hand)
+        return self.hands[key]
+
+    def _placed(self, cond):
+        """(hand, chain, placed object, pre-grasp?) of a condition."""
+        from gripcomfort import objects
+
+        hand, chain = self._hand(cond)
         obj = objects.object_for(cond)
         pre = cond.parameters.get("start_posture") == "pregrasp" and obj.cylinder is not None
         obj = objects.place_for_grasp(obj, hand, cond.diameter_mm, cond.object_spec,
                                       seat_on_palm=pre)
-        if pre:
-            # re-posed round the handle, the thumb at its position (hand/pregrasp.py)
-            if key not in weights:
-                weights[key] = pregrasp.blend_weights(hand)
-            search = cond.parameters["thumb_search"]
-            cm_y_max = float(cond.parameters["thumb_cm_y_max_deg"])
-            pkey = key + (cond.diameter_mm, cond.thumb, search, cm_y_max)
-            if pkey not in poses:
-                if progress:
-                    progress(f"posing hand {cond.hand} round the {cond.diameter_mm:g} mm "
-                             f"handle, thumb {cond.thumb}")
-                done = by_angles.setdefault(key + (cond.diameter_mm,), {})
-                label = f"D{cond.diameter_mm:g}_{cond.thumb}"
-                if search != "rest":
-                    label += f"_{search}"
-                if cm_y_max != pregrasp.THUMB_CM_Y_MAX_DEG:
-                    label += f"_y{cm_y_max:g}"
-                poses[pkey] = _pregrasp_pose(hand, weights[key], obj.cylinder, cond.thumb,
-                                             label, done, search, cm_y_max)
-            if isinstance(poses[pkey], ValueError):
-                raise InputError(f"start_posture pregrasp: hand {cond.hand} round the "
-                                 f"{cond.diameter_mm:g} mm handle, thumb {cond.thumb}, at "
-                                 f"{cond.mesh_size_mm:g} mm: {poses[pkey]}; use "
-                                 "start_posture=flat")
-            grasp_hand = poses[pkey]
+        return hand, chain, obj, pre
+
+    def _pose_item(self, cond):
+        """(pose key, thumb, label, search, cm_y_max) of a pre-grasp condition."""
+        from gripcomfort.hand import pregrasp
+
+        search = cond.parameters["thumb_search"]
+        cm_y_max = float(cond.parameters["thumb_cm_y_max_deg"])
+        label = f"D{cond.diameter_mm:g}_{cond.thumb}"
+        if search != "rest":
+            label += f"_{search}"
+        if cm_y_max != pregrasp.THUMB_CM_Y_MAX_DEG:
+            label += f"_y{cm_y_max:g}"
+        pkey = (cond.hand, cond.mesh_size_mm, cond.diameter_mm, cond.thumb, search, cm_y_max)
+        return pkey, cond.thumb, label, search, cm_y_max
+
+    def _weights(self, cond, hand):
+        from gripcomfort.hand import pregrasp
+
+        key = (cond.hand, cond.mesh_size_mm)
+        if key not in self.weights:
+            self.weights[key] = pregrasp.blend_weights(hand)
+        return self.weights[key]
+
+    def pose_all(self, conds, jobs=1):
+        """Pose every pre-grasp posture `conds` need and are not posed yet, one task per hand
+        and handle, `jobs` of them at once in local processes."""
+        groups = {}
+        for cond in conds:
+            hand, _, obj, pre = self._placed(cond)
+            if not pre:
+                continue
+            item = self._pose_item(cond)
+            if item[0] in self.poses:
+                continue
+            g = groups.setdefault(item[0][:3], (hand, self._weights(cond, hand), obj.cylinder,
+                                                {}))
+            g[3][item[0]] = item
+        tasks = [(hand, w, cyl, list(items.values())) for hand, w, cyl, items in groups.values()]
+        if not tasks:
+            return
+        n = sum(len(t[3]) for t in tasks)
+        self._say(f"posing {n} pre-grasp postures ({len(tasks)} hand x handle groups, "
+                  f"{min(jobs, len(tasks))} at once)")
+        if jobs <= 1 or len(tasks) == 1:
+            results = (_pose_group(*t) for t in tasks)
         else:
-            grasp_hand = hand
+            pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)))
+            results = pool.map(_pose_group, *zip(*tasks))
+        try:
+            for k, (t, poses) in enumerate(zip(tasks, results), 1):
+                self.poses.update(poses)
+                hand_label, _, d_mm = t[3][0][0][:3]
+                self._say(f"[{k}/{len(tasks)}] posed hand {hand_label} round the {d_mm:g} mm "
+                          f"handle ({len(poses)} thumb positions)")
+        finally:
+            if not (jobs <= 1 or len(tasks) == 1):
+                pool.shutdown()
+
+    def render(self, cond, directory=None):
+        """Write `cond`'s deck into its case directory (or `directory`, a sibling of it);
+        return its CaseFiles."""
+        from gripcomfort import torques
+        from gripcomfort.deck.render import render
+        from gripcomfort.grasp import build_case
+
+        hand, chain, obj, pre = self._placed(cond)
+        grasp_hand = self._posed(cond, hand, obj.cylinder) if pre else hand
         tau = torques.condition_torques(cond, TABLE1[cond.hand], chain=chain)
         case = build_case(cond, grasp_hand, obj, tau)
-        files = case_files(out_dir, cond.case_id, case.mesh_name)
+        files = case_files(self.out_dir, cond.case_id, case.mesh_name)
+        if directory is not None:
+            files = replace(files, directory=Path(directory),
+                            starter=Path(directory) / files.starter.name,
+                            engine=Path(directory) / files.engine.name)
         render(case.deck, files.directory, cond.case_id,
                mesh_include=f"../../meshes/{case.mesh_name}", shared_mesh=case.mesh)
-        out.append((cond, files))
-    return out
+        return files
+
+    def _posed(self, cond, hand, cylinder):
+        """The hand re-posed round the handle, the thumb at its position (hand/pregrasp.py)."""
+        pkey, thumb, label, search, cm_y_max = item = self._pose_item(cond)
+        if pkey not in self.poses:
+            self._say(f"posing hand {cond.hand} round the {cond.diameter_mm:g} mm "
+                      f"handle, thumb {thumb}")
+            self.poses.update(_pose_group(hand, self._weights(cond, hand), cylinder, [item]))
+        if isinstance(self.poses[pkey], ValueError):
+            raise InputError(f"start_posture pregrasp: hand {cond.hand} round the "
+                             f"{cond.diameter_mm:g} mm handle, thumb {thumb}, at "
+                             f"{cond.mesh_size_mm:g} mm: {self.poses[pkey]}; use "
+                             "start_posture=flat")
+        return self.poses[pkey]
 
 
 # --- solve + post (one case, in a worker process) ------------------------------------------------
@@ -275,6 +361,7 @@ def post_solved(files, keys, flat=None):
     s = grasp_sanity(case, keys["mesh_size_mm"], keys["thumb"])
     row.update({"sanity_ok": s["ok"], "distal_contacts": int(sum(s["distal_contact"].values())),
                 "thumb_position_found": s["thumb_position"], "thumb_ok": s["thumb_ok"],
+                "thumb_u": s["thumb_u"],
                 "penetration_ok": s["penetration_ok"],
                 "max_penetration_mm": s["max_penetration_mm"],
                 "contact_nodes": s["contact_nodes"], "peak_kpa": s["peak_kpa"]})
@@ -310,15 +397,24 @@ def case_figures(case, case_id, flat_path):
 
 # --- the whole matrix ----------------------------------------------------------------------------
 def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=False,
-               scheduler=None):
+               scheduler=None, swings=None):
     """Render, solve (skipping cases whose deck is unchanged), post, then write dataset.csv.
 
     jobs : cases solved at once in local processes.
     scheduler : address of a Dask distributed scheduler ("tcp://host:8786"), or a
         `dask.distributed.Client`; cases then run on its workers.
+    swings : {case id: thumb swing offset (deg)} to render the cases with; default: with
+        `thumb_tries` the offsets `out_dir`'s rows kept (see tune_thumbs), else none.
     """
     out_dir = Path(out_dir)
-    cases = render_matrix(matrix, out_dir, case_ids, progress)
+    conds = matrix.conditions(case_ids)
+    renderer = Renderer(out_dir, progress)
+    renderer.pose_all(conds, jobs if scheduler is None else 1)
+    tries = int(matrix.parameters.get("thumb_tries", 0))
+    if swings is None:
+        swings = {c.case_id: _tuned_swing(out_dir, c) for c in conds} if tries else {}
+    swing = {c.case_id: float(swings.get(c.case_id, 0.0)) for c in conds}
+    cases = [(c, renderer.render(with_swing(c, swing[c.case_id]))) for c in conds]
     rows, todo, busy = {}, [], []
     for cond, files in cases:
         done = _finished_row(files)
@@ -332,10 +428,15 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
              + (f", {len(busy)} being solved by another run" if busy else ""))
     try:
         for k, (files, result) in enumerate(solve_all(todo, jobs, scheduler, dynamic), 1):
+            if swing[files.case_id]:
+                result["row"]["thumb_swing_tuned_deg"] = swing[files.case_id]
             row = land(files, result)
             release(files)
             _report(progress, k, len(todo), row)
             rows[row["case"]] = row
+        if tries:
+            tune_thumbs(renderer, [ct for ct in cases if ct not in busy], rows, tries,
+                        lambda todo: solve_all(todo, jobs, scheduler, dynamic), progress)
     finally:
         for _, files in todo:
             release(files)
@@ -343,6 +444,119 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
         rows[cond.case_id] = _finished_row(files) or {
             **cond.keys(), "converged": False, "failure": "being solved by another run"}
     return write_dataset([rows[c.case_id] for c, _ in cases], out_dir, progress)
+
+
+# --- thumb tuning --------------------------------------------------------------------------------
+# The paper adjusted the thumb CM torques about y and z until the thumb ended at its position
+# (§2.3.1). With `thumb_tries` = n > 0 a converged case whose thumb ended off its position is
+# solved up to n times more, the swing angle ψ of its CM moment (torques.thumb_cm_torques)
+# turned toward the position (`next_swing`). The try nearest the position is kept; its ψ offset
+# is recorded (`thumb_swing_tuned_deg`, every try in thumb_tuning.json) and re-used when the
+# matrix is run again, so a tuned case stays solved.
+# Measured on the 8 mm oblique matrix: u moves 0.015-0.06 per degree of ψ, and not always the
+# same way (a thumb lifted more palmar wraps further round the handle); hence the rules below.
+SWING_PER_U_DEG = 40.0    # first step: ψ change per unit of u missed
+MIN_RESPONSE_U = 0.1      # a change of u smaller than this between two tries is noise
+SWING_MAX_DEG = 60.0      # |offset| bound: beyond it the moment would turn past ulnar / dorsal
+TUNING_FILE = "thumb_tuning.json"
+
+
+def with_swing(cond, offset_deg):
+    """`cond` with `offset_deg` added to its thumb_swing_deg parameter."""
+    if not offset_deg:
+        return cond
+    params = dict(cond.parameters)
+    params["thumb_swing_deg"] = float(params.get("thumb_swing_deg", 0.0)) + float(offset_deg)
+    return replace(cond, parameters=params)
+
+
+def _tuned_swing(out_dir, cond):
+    try:
+        return float(json.loads((Path(out_dir) / "cases" / cond.case_id / "row.json")
+                                .read_text()).get("thumb_swing_tuned_deg") or 0.0)
+    except (OSError, ValueError):
+        return 0.0
+
+
+def _thumb_miss(row):
+    """u the thumb ended past the middle of its named position's range (> 0: too radial)."""
+    from gripcomfort.post.sanity import THUMB_U
+
+    return float(row["thumb_u"]) - THUMB_U[row["thumb"]]
+
+
+def next_swing(tries):
+    """The ψ offset to try next from the tries so far [[offset_deg, u miss], ...], the kept
+    (best) one last: between it and the nearest try on the other side of the position
+    (regula falsi) when there is one; else along the line through it and the previous try when
+    u moved by more than MIN_RESPONSE_U between them; else SWING_PER_U_DEG per unit of u missed,
+    doubled for each earlier try (the thumb answered too little)."""
+    o1, m1 = tries[-1]
+    others = [(o, m) for o, m in tries[:-1] if o != o1]
+    across = [(o, m) for o, m in others if m * m1 < 0]
+    if across:
+        o0, m0 = min(across, key=lambda t: abs(t[0] - o1))
+        step = -m1 * (o1 - o0) / (m1 - m0)
+    elif others and abs(m1 - others[-1][1]) > MIN_RESPONSE_U:
+        o0, m0 = others[-1]
+        step = -m1 * (o1 - o0) / (m1 - m0)
+    else:
+        step = SWING_PER_U_DEG * m1 * 2 ** len(others)
+    return float(np.clip(o1 + step, -SWING_MAX_DEG, SWING_MAX_DEG))
+
+
+def _needs_tuning(row, tries):
+    return (bool(row.get("converged")) and row.get("thumb_ok") is False
+            and row.get("thumb_u") is not None and int(row.get("thumb_tries") or 0) < tries)
+
+
+def tune_thumbs(renderer, cases, rows, tries, solve, progress=print):
+    """Solve again the cases of `cases` ([(condition, CaseFiles)]) whose thumb ended off its
+    position (`rows`: case → row, updated), in rounds, each case at most `tries` times.
+    `solve([(condition, files)])` yields (files, result) as they finish."""
+    import shutil
+
+    by_case = {c.case_id: (c, f) for c, f in cases}
+    for round_ in range(1, tries + 1):
+        redo = [cid for cid in by_case if _needs_tuning(rows.get(cid, {}), tries)]
+        if not redo:
+            return
+        todo, history, trial = [], {}, {}
+        for cid in redo:
+            cond, files = by_case[cid]
+            path = files.directory / TUNING_FILE
+            past = json.loads(path.read_text()) if path.is_file() else []
+            offset = float(rows[cid].get("thumb_swing_tuned_deg") or 0.0)
+            past = [p for p in past if p[0] != offset] + [[offset, _thumb_miss(rows[cid])]]
+            history[cid], trial[cid] = past, next_swing(past)
+            if any(abs(trial[cid] - o) < 0.5 for o, _ in past):
+                continue          # tried already (at the bound): nothing new to learn there
+            tried = with_swing(cond, trial[cid])
+            todo.append((tried, renderer.render(tried, files.directory.with_name(f"{cid}.try"))))
+        if not todo:
+            return
+        progress(f"thumb tuning, round {round_} of at most {tries}: {len(todo)} cases off "
+                 "their thumb position")
+        for k, (try_files, result) in enumerate(solve(todo), 1):
+            cid = try_files.case_id
+            files, new, old = by_case[cid][1], result["row"], rows[cid]
+            n = int(old.get("thumb_tries") or 0) + 1
+            placed = bool(new.get("converged")) and new.get("thumb_u") is not None
+            if placed:
+                history[cid].append([trial[cid], _thumb_miss(new)])
+            if placed and (new["thumb_ok"] or abs(_thumb_miss(new)) < abs(_thumb_miss(old))):
+                for f in (try_files.starter, try_files.engine):   # the deck solved is the case's
+                    shutil.copyfile(f, files.directory / f.name)
+                new.update(thumb_swing_tuned_deg=trial[cid], thumb_tries=n)
+                rows[cid], verdict = land(files, result), "kept"
+            else:
+                rows[cid], verdict = dict(old, thumb_tries=n), "the earlier kept"
+                write_json(files.row, rows[cid])
+            write_json(files.directory / TUNING_FILE, history[cid])
+            shutil.rmtree(try_files.directory, ignore_errors=True)
+            where = (f"thumb at {new['thumb_position_found']} (u {new['thumb_u']:.2f})" if placed
+                     else f"FAILED ({new.get('failure')})")
+            progress(f"[{k}/{len(todo)}] {cid}: swing {trial[cid]:+.0f} deg, {where}; {verdict}")
 
 
 def write_dataset(rows, out_dir, progress=print):

@@ -609,7 +609,8 @@ def condition_torques(condition, dims=None, sets=None, chain=None):
     Model parameters of the condition used here (gripcomfort.conditions.PARAMETERS):
     `moment_arm_fraction` (where along each phalanx the estimate's contact force acts),
     `torque_scale_<digit>` (every joint torque of that digit, the thumb's CM included, the
-    finger CMs being the fingers'), `thumb_cm_torque_scale` (the two thumb CM torques, on top).
+    finger CMs being the fingers'), `thumb_cm_torque_scale` (the two thumb CM torques, on top),
+    `thumb_swing_deg` (added to the position's swing angle ψ).
     """
     sets = load_torque_sets() if sets is None else sets
     dims = TABLE1[condition.hand] if dims is None else dims
@@ -622,8 +623,9 @@ def condition_torques(condition, dims=None, sets=None, chain=None):
     tau = joint_torques(table, posture)
     tau.pop("thumb_cm")
     f_thumb = float(sum(f for r, f in zip(table.region, table.force_kn) if r in (1, 2)))
-    ty, tz = thumb_cm_torques(condition.thumb, chain, f_thumb, sets.thumb_angle_deg,
-                              sets.thumb_gain)
+    swing = float(params.get("thumb_swing_deg", 0.0))
+    angles = {p: a + swing for p, a in sets.thumb_angle_deg.items()}
+    ty, tz = thumb_cm_torques(condition.thumb, chain, f_thumb, angles, sets.thumb_gain)
     cm = float(params.get("thumb_cm_torque_scale", 1.0))
     tau["thumb_cm_y"], tau["thumb_cm_z"] = cm * ty, cm * tz
     k = condition.torque_scale

@@ -13,6 +13,10 @@ so a second diagnosis (or a killed one, run again) reuses every case already sol
 pipeline solves a case again only when its deck changed. Overrides equal to the matrix's own
 value are dropped before hashing ({} and {friction_object: 0.6} are the same simulation).
 
+With `thumb_tries` (the bundled matrix) the baseline's thumbs are tuned to their positions and
+every other override set keeps the baseline's thumb CM torques (its `thumb_swing_tuned_deg`,
+`thumb_tries = 0`), so a sensitivity is that of the one parameter changed.
+
 `sensor_averaging_mm` acts in the post-processing only: an override set that differs from
 another only in it is not solved again; its cases are re-posted from the solved results of the
 override set without it (its directory then holds overrides.json and dataset.csv only).
@@ -131,14 +135,29 @@ class PipelineSimulator:
         self.progress(f"simulating {len(self.case_ids) if self.case_ids else 'all'} cases with "
                       f"{solve or 'no overrides'} in {solve_dir}")
         m = self.matrix.with_overrides(solve)
+        kw = {}
+        if solve and int(m.parameters.get("thumb_tries", 0)):
+            # one parameter changed, the thumb CM torques those the baseline was tuned to:
+            # a re-tuning would mix the thumb's new place into the parameter's effect
+            kw["swings"] = self._baseline_swings()
+            m = m.with_overrides({"thumb_tries": 0})
         path = run_matrix(m, solve_dir, jobs=self.jobs, case_ids=self.case_ids,
                           progress=self.progress, dynamic=self.dynamic,
-                          scheduler=self.scheduler)
+                          scheduler=self.scheduler, **kw)
         if solve != ov:           # post-processing parameters: re-post the solved cases
             own = self.cache_dir / override_hash(ov)
             self._note(own, ov, solved_in=solve_dir)
             path = self._repost(path, ov["sensor_averaging_mm"], solve_dir, own)
         return self._rows(pd.read_csv(path))
+
+    def _baseline_swings(self):
+        """{case: thumb swing offset} the baseline's thumb tuning kept (simulated if need be)."""
+        self({})
+        df = pd.read_csv(self.cache_dir / override_hash({}) / "dataset.csv")
+        if "thumb_swing_tuned_deg" not in df:
+            return {}
+        return {c: float(v) for c, v in zip(df["case"], df["thumb_swing_tuned_deg"])
+                if np.isfinite(v)}
 
     def _note(self, directory, ov, solved_in=None):
         directory.mkdir(parents=True, exist_ok=True)

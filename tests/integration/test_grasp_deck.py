@@ -20,11 +20,26 @@ def rendered(tmp_path_factory):
 
 
 def test_render_is_deterministic(rendered, tmp_path):
+    """Again, with the two hands posed in two processes at once: the same bytes."""
     out, cases = rendered
-    again = render_matrix(Matrix.load(overrides={"mesh_size_mm": 8.0}), tmp_path, CASES)
+    again = render_matrix(Matrix.load(overrides={"mesh_size_mm": 8.0}), tmp_path, CASES, jobs=2)
     for (_, a), (_, b) in zip(cases, again):
         for fa, fb in zip(a.files(), b.files()):
             assert filecmp.cmp(fa, fb, shallow=False), fa.name
+
+
+def test_thumb_tries_leave_the_deck_and_a_swing_is_in_its_header(rendered, tmp_path):
+    """thumb_tries only says how the matrix is run: the deck (and so its hash, which decides
+    whether a case is solved again) is the same; a swing is written in the header."""
+    out, cases = rendered
+    case = CASES[:1]
+    m = Matrix.load(overrides={"mesh_size_mm": 8.0, "thumb_tries": 3})
+    [(_, a)] = render_matrix(m, tmp_path / "tries", case)
+    assert [filecmp.cmp(fa, fb, shallow=False) for fa, fb in zip(a.files(), cases[0][1].files())
+            ] == [True] * len(a.files())
+    m = Matrix.load(overrides={"mesh_size_mm": 8.0, "thumb_swing_deg": -12.5})
+    [(_, b)] = render_matrix(m, tmp_path / "swing", case)
+    assert any("thumb CM swing -12.5 deg" in h for h in read(b.starter).header)
 
 
 def test_case_deck_has_the_whole_model(rendered):

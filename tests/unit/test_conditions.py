@@ -88,6 +88,8 @@ def test_candidate_parameters_are_set_parameters_with_checks():
                                "moment_arm_fraction": 0.4, "sensor_averaging_mm": 0,
                                "torque_magnification_per_mm": 0.02})
     p = m.conditions()[0].parameters
+    assert Matrix.load(overrides={"thumb_swing_deg": -30, "thumb_tries": 2}).parameters[
+        "thumb_swing_deg"] == -30            # signed: turns the thumb's moment either way
     assert (p["torque_scale_index"], p["thumb_cm_torque_scale"], p["moment_arm_fraction"],
             p["sensor_averaging_mm"]) == (1.3, 0.5, 0.4, 0)
     for bad, match in ((("moment_arm_fraction", 1.0), "fraction between 0 and 1"),
@@ -95,7 +97,11 @@ def test_candidate_parameters_are_set_parameters_with_checks():
                        (("torque_scale_ring", 0.0), "positive"),
                        (("sensor_averaging_mm", -1.0), "non-negative"),
                        (("torque_magnification_per_mm", -0.1), "non-negative"),
-                       (("torque_magnification_per_mm", "big"), "finite number")):
+                       (("torque_magnification_per_mm", "big"), "finite number"),
+                       (("thumb_swing_deg", "up"), "finite number"),
+                       (("thumb_tries", 1.5), "whole number"),
+                       (("thumb_tries", -1), "whole number"),
+                       (("thumb_tries", True), "whole number")):
         with pytest.raises(InputError, match=match):
             Matrix.load(overrides=dict([bad]))
 

@@ -205,6 +205,23 @@ def test_digit_torque_scales_multiply_exactly_that_digits_joints():
                                        rel=1e-14, abs=0)
 
 
+def test_thumb_swing_turns_the_thumb_cm_moment_and_nothing_else():
+    """thumb_swing_deg = s adds s to the position's ψ: (T_y, T_z) = M (cos(ψ+s), sin(ψ+s)), with
+    M unchanged; the 'index' thumb (ψ 15°) swung +75° is driven purely ulnar (T_y = 0)."""
+    cond = {c.case_id: c for c in Matrix.load().conditions()}["D50-p50-M1-index"]
+    base = condition_torques(cond)
+    psi = math.radians(load_torque_sets().thumb_angle_deg["index"])
+    M = math.hypot(base["thumb_cm_y"], base["thumb_cm_z"])
+    for s in (-35.0, 20.0, 75.0):
+        got = condition_torques(_with(cond, thumb_swing_deg=s))
+        a = psi + math.radians(s)
+        assert got["thumb_cm_y"] == pytest.approx(M * math.cos(a), rel=1e-12, abs=1e-15)
+        assert got["thumb_cm_z"] == pytest.approx(M * math.sin(a), rel=1e-12)
+        assert {j: t for j, t in got.items() if not j.startswith("thumb_cm")} == {
+            j: t for j, t in base.items() if not j.startswith("thumb_cm")}
+    assert abs(condition_torques(_with(cond, thumb_swing_deg=75.0))["thumb_cm_y"]) < 1e-12 * M
+
+
 def test_moment_arm_fraction_moves_the_force_along_the_phalanx():
     cond = Matrix.load().conditions()[0]
     mid = condition_torques(cond)

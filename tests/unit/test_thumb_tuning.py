@@ -1,0 +1,139 @@
+"""The thumb tuning of the matrix pipeline (pipeline.tune_thumbs): a case whose thumb ended off
+its position is solved again with its swing turned toward it, the better try kept.
+
+The solver is replaced by a stand-in whose thumb ends at u = U0 − SLOPE · offset (offset: the
+swing added to ψ, read back from the rendered deck), so the exact sequence of tries is known:
+an "index" thumb (THUMB_U 1.0, named when 0.75 ≤ u < 1.5) from U0 = 1.9 misses by 0.9; the
+first try is 40 °/u × 0.9 = +36 °, where u = 1.9 − 0.025 · 36 = 1.0 → named "index".
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from gripcomfort.conditions import Matrix
+from gripcomfort.pipeline import (SWING_MAX_DEG, SWING_PER_U_DEG, TUNING_FILE, case_files, deck_hash, land,
+                                  next_swing, tune_thumbs)
+from gripcomfort.post.sanity import thumb_position
+
+U0, SLOPE = 1.9, 0.025
+
+
+class FakeRenderer:
+    """Writes a two-line "deck" holding the condition's thumb_swing_deg."""
+
+    def __init__(self, out):
+        self.out = out
+
+    def render(self, cond, directory=None):
+        files = case_files(self.out, cond.case_id, "none.inc")
+        d = Path(directory) if directory is not None else files.directory
+        d.mkdir(parents=True, exist_ok=True)
+        files = type(files)(cond.case_id, d, d / files.starter.name, d / files.engine.name,
+                            files.include)
+        files.starter.write_text(f"swing {cond.parameters['thumb_swing_deg']}\n")
+        files.engine.write_text("engine\n")
+        return files
+
+
+def fake_result(cond_thumb, files, u0=U0, slope=SLOPE, converged=True):
+    swing = float(files.starter.read_text().split()[1])
+    u = u0 - slope * swing
+    return {"row": {"case": files.case_id, "thumb": cond_thumb, "converged": converged,
+                    "thumb_u": u, "thumb_position_found": thumb_position(u),
+                    "thumb_ok": thumb_position(u) == cond_thumb, "deck_hash": deck_hash(files)},
+            "outputs": {"summary.json": json.dumps({"swing": swing}).encode()}}
+
+
+def _case(tmp_path, thumb="index"):
+    m = Matrix.load()
+    cond = next(c for c in m.conditions() if c.thumb == thumb)
+    renderer = FakeRenderer(tmp_path)
+    files = renderer.render(cond)
+    row = land(files, fake_result(thumb, files))
+    return renderer, cond, files, row
+
+
+def test_next_swing_first_step_bracket_secant_growth_and_bound():
+    k = SWING_PER_U_DEG
+    assert next_swing([[0.0, 0.45]]) == pytest.approx(k * 0.45)
+    # a try on the other side of the position: interpolate between it and the kept one
+    assert next_swing([[30.0, -0.2], [10.0, 0.3]]) == pytest.approx(10.0 + 0.3 * 20.0 / 0.5)
+    # both on one side, u moved by more than MIN_RESPONSE_U: along their line (either sign)
+    assert next_swing([[0.0, 0.8], [16.0, 0.2]]) == pytest.approx(16.0 + 0.2 * 16.0 / 0.6)
+    assert next_swing([[-6.0, -0.5], [0.0, -0.3]]) == pytest.approx(0.0 + 0.3 * 6.0 / 0.2)
+    # u hardly moved: a step twice the first rule's from the kept one
+    assert next_swing([[-6.0, -0.32], [0.0, -0.29]]) == pytest.approx(2 * k * -0.29)
+    assert next_swing([[0.0, 9.0]]) == SWING_MAX_DEG
+    assert next_swing([[0.0, -9.0]]) == -SWING_MAX_DEG
+
+
+def test_tuning_moves_the_thumb_to_its_position_and_keeps_that_deck(tmp_path):
+    renderer, cond, files, row = _case(tmp_path)
+    assert row["thumb_position_found"] == "radial" and not row["thumb_ok"]
+    rows = {cond.case_id: row}
+    calls = []
+
+    def solve(todo):
+        calls.append([f.case_id for _, f in todo])
+        for c, f in todo:
+            yield f, fake_result(c.thumb, f)
+
+    tune_thumbs(renderer, [(cond, files)], rows, 3, solve, progress=lambda s: None)
+    got = json.loads(files.row.read_text())
+    assert calls == [[cond.case_id]]                     # one round: the first try lands
+    assert got["thumb_ok"] and got["thumb_swing_tuned_deg"] == pytest.approx(36.0)
+    assert got["thumb_u"] == pytest.approx(U0 - SLOPE * 36.0)
+    assert got["thumb_tries"] == 1 and rows[cond.case_id] == got
+    # the case's deck is the one solved: its hash is the row's, and it holds the kept swing
+    assert deck_hash(files) == got["deck_hash"]
+    assert files.starter.read_text() == "swing 36.0\n"
+    history = json.loads((files.directory / TUNING_FILE).read_text())
+    assert history == [[0.0, pytest.approx(U0 - 1.0)], [36.0, pytest.approx(U0 - SLOPE * 36 - 1)]]
+    assert not files.directory.with_name(f"{cond.case_id}.try").exists()
+
+
+def test_a_try_that_is_not_better_keeps_the_earlier_result(tmp_path):
+    renderer, cond, files, row = _case(tmp_path)
+    before = (files.starter.read_text(), row["deck_hash"])
+    rows = {cond.case_id: row}
+
+    def solve(todo):              # the thumb does not respond: no try is better
+        for c, f in todo:
+            yield f, fake_result(c.thumb, f, slope=0.0)
+
+    tune_thumbs(renderer, [(cond, files)], rows, 2, solve, progress=lambda s: None)
+    got = json.loads(files.row.read_text())
+    assert (files.starter.read_text(), got["deck_hash"]) == before
+    assert got["thumb_tries"] == 2 and not got["thumb_ok"]
+    assert "thumb_swing_tuned_deg" not in got
+
+
+def test_a_case_on_its_position_or_out_of_tries_is_not_solved_again(tmp_path):
+    renderer, cond, files, row = _case(tmp_path)
+    rows = {cond.case_id: dict(row, thumb_tries=2)}
+
+    def solve(todo):
+        raise AssertionError("nothing to solve")
+
+    tune_thumbs(renderer, [(cond, files)], rows, 2, solve, progress=lambda s: None)
+    rows = {cond.case_id: dict(row, thumb_ok=True)}
+    tune_thumbs(renderer, [(cond, files)], rows, 2, solve, progress=lambda s: None)
+
+
+def test_a_thumb_at_the_bound_is_not_tried_there_again(tmp_path):
+    """A thumb that hardly answers goes to the bound (+60°) and, answering no more there, is
+    left: the next try would repeat one already made."""
+    renderer, cond, files, row = _case(tmp_path)
+    rows = {cond.case_id: row}
+    tried = []
+
+    def solve(todo):
+        for c, f in todo:
+            tried.append(c.parameters["thumb_swing_deg"])
+            yield f, fake_result(c.thumb, f, slope=0.001)
+
+    tune_thumbs(renderer, [(cond, files)], rows, 5, solve, progress=lambda s: None)
+    assert tried == [pytest.approx(36.0), SWING_MAX_DEG]
+    assert json.loads(files.row.read_text())["thumb_swing_tuned_deg"] == SWING_MAX_DEG
