@@ -1,7 +1,8 @@
 """`gripcomfort diagnose --matrix --resimulate` through the finite-element grasp pipeline.
 
-Problem (issue 6): measured data made by the simulator itself — case D60-p50-M1-middle of the
-bundled matrix on the 8 mm mesh from the pre-grasp start posture, with friction_object = 0.45
+Problem (issue 6): measured data made by the simulator itself — case D60-p50-M1-middle of
+decks/matrix_10deg.toml (the handle 10 deg across the palm; the bundled matrix until session
+12, on which the sensed regions below were chosen) on the 8 mm mesh from the pre-grasp start posture, with friction_object = 0.45
 instead of 0.6, four trials of the pressures of the sensed regions (SENSED) with 0.5 kPa noise —
 are diagnosed with the candidates friction_object and fat_stiffness_scale. Expected: the physical
 cause names friction_object and the secant recalibration lands within 20 % of 0.45; every
@@ -42,7 +43,7 @@ import pandas as pd
 from click.testing import CliRunner
 
 from gripcomfort.cli import main
-from gripcomfort.conditions import Matrix
+from gripcomfort.conditions import Matrix, default_matrix_path
 from gripcomfort.diagnose.simulate import PipelineSimulator, override_hash
 
 CASE = "D60-p50-M1-middle"
@@ -64,7 +65,8 @@ SENSED = ("p2_kpa", "p7_kpa", "p9_kpa", "p13_kpa")
 
 
 def test_resimulate_names_friction_and_recalibrates_it(tmp_path):
-    m = Matrix.load(overrides={"mesh_size_mm": MESH_MM, "start_posture": START})
+    m = Matrix.load(default_matrix_path().with_name("matrix_10deg.toml"),
+                    overrides={"mesh_size_mm": MESH_MM, "start_posture": START})
     truth = PipelineSimulator(m, tmp_path / "truth", [CASE])(TRUTH)
     assert truth["converged"].all()
     loaded = [c for c in SENSED if truth[c].iloc[0] > 1.0]
@@ -78,6 +80,7 @@ def test_resimulate_names_friction_and_recalibrates_it(tmp_path):
 
     out, js = tmp_path / "out", tmp_path / "d.json"
     r = CliRunner().invoke(main, ["diagnose", str(tmp_path / "measured.csv"), "--matrix",
+                                  str(default_matrix_path().with_name("matrix_10deg.toml")),
                                   "--mesh-size", str(MESH_MM), "--set", f"start_posture={START}",
                                   "--resimulate", "--candidates",
                                   "friction_object,fat_stiffness_scale", "--out", str(out),

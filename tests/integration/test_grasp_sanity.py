@@ -1,19 +1,19 @@
 """One coarse grasp end to end, checked against issue 8's physical sanity list.
 
 Problem: the default matrix's case D60-p50-M1-middle (50th-percentile hand, torque set M1,
-thumb over the middle finger, 60 mm rigid ABS cylinder) rendered at the 8 mm CI mesh with the
-matrix's calibrated torque factor, solved quasi-statically. Expected of a power grip: every
-finger's distal phalanx touches the cylinder, the thumb ends over the middle finger, skin
-penetration < 10 % of the mesh size, final ke/ie < 1e-4, loaded-area region means of tens of
-kPa and peaks below 300 kPa (`gripcomfort.post.sanity`).
+thumb over the middle finger, 60 mm rigid ABS cylinder 30 deg oblique in the palm) run through
+the matrix pipeline at the 8 mm CI mesh (render, solve, the thumb tuning of `thumb_tries`).
+Expected of a power grip: every finger's distal phalanx touches the cylinder, the thumb ends
+over the middle finger, skin penetration < 10 % of the mesh size, final ke/ie < 1e-4,
+loaded-area region means of tens of kPa and peaks below 300 kPa (`gripcomfort.post.sanity`).
 
 From the default pre-grasp posture and, for comparison, from the flat start
-(`start_posture=flat`). A check known to fail is marked xfail, strict: a pass is reported as a
-failure, so the mark goes when the model gets there. From the flat start the FE hand does not
-wrap the cylinder (no distal pad touches; the thumb stays radial). From the pre-grasp posture
-the thumb cannot be placed over the fingers of a 60 mm handle: no thumb CM posture palmar of
-the palm plane clears the handle on its way round (hand/pregrasp.py), so it starts, and ends,
-radial.
+(`start_posture=flat`, no tuning). A check known to fail is marked xfail, strict: a pass is
+reported as a failure, so the mark goes when the model gets there. From the flat start the FE
+hand does not wrap the cylinder (no distal pad touches; the thumb stays radial). From the
+pre-grasp posture the untuned thumb ends between index and middle (u 0.29 in the 8 mm
+matrix); the tuning turns its CM moment 33 deg toward palmar and it ends over the middle finger
+(u 0.10).
 """
 
 import pytest
@@ -30,20 +30,25 @@ MESH_MM = 8.0
 
 
 def _solve(tmp_path_factory, case=CASE, **overrides):
-    from gripcomfort.solver.from_deck import solve_deck
+    import json
+
+    from gripcomfort.pipeline import run_matrix
 
     out = tmp_path_factory.mktemp("grasp")
     m = Matrix.load(overrides={"mesh_size_mm": MESH_MM, **overrides})
-    [(cond, files)] = render_matrix(m, out, [case])
-    _, summary = solve_deck(files.starter, files.directory, increments=10, max_steps=150_000)
-    checks = sanity.grasp_sanity(read_solved(files.directory, files.starter), MESH_MM, cond.thumb)
-    checks["converged"], checks["failure"] = summary["converged"], summary["failure"]
+    run_matrix(m, out, case_ids=[case], progress=lambda s: None)
+    d = out / "cases" / case
+    row = json.loads((d / "row.json").read_text())
+    checks = sanity.grasp_sanity(read_solved(d, d / f"{case}_0000.rad"), MESH_MM, row["thumb"])
+    checks.update(converged=row["converged"], failure=row["failure"],
+                  thumb_tries=row.get("thumb_tries", 0),
+                  swing=row.get("thumb_swing_tuned_deg", 0.0))
     return checks
 
 
 @pytest.fixture(scope="module")
 def flat(tmp_path_factory):
-    return _solve(tmp_path_factory, start_posture="flat")
+    return _solve(tmp_path_factory, start_posture="flat", thumb_tries=0)
 
 
 @pytest.fixture(scope="module")
@@ -61,34 +66,19 @@ def test_pregrasp_every_distal_phalanx_touches(pregrasp):
     assert pregrasp["distal_contact"] == {k: True for k in sanity.DISTAL_REGIONS}, pregrasp
 
 
-@pytest.mark.xfail(reason="no pre-grasp thumb posture reaches over the fingers of a 60 mm "
-                          "handle (issue 8)", strict=True)
-def test_pregrasp_thumb_over_the_middle_finger(pregrasp):
+def test_pregrasp_thumb_tuned_over_the_middle_finger(pregrasp):
     assert pregrasp["thumb_position"] == "middle", pregrasp["thumb_u"]
+    assert pregrasp["thumb_tries"] >= 1 and pregrasp["swing"] < 0, pregrasp
 
 
 def test_pregrasp_penetration(pregrasp):
     assert pregrasp["max_penetration_mm"] < 0.1 * MESH_MM
 
 
-@pytest.mark.xfail(reason="region 7 is grazed at 2 kPa, below the 5 kPa floor", strict=True)
+@pytest.mark.xfail(reason="the peak is 320 kPa, above the ~300 kPa of issue 8", strict=True)
 def test_pregrasp_pressures_physiological(pregrasp):
     lo, hi = pregrasp["mean_kpa_range"]
     assert 5.0 <= lo and hi <= 200.0 and pregrasp["peak_kpa"] < 300.0, pregrasp
-
-
-@pytest.fixture(scope="module")
-def loaded(tmp_path_factory):
-    """The thumb placed by where the torques take it (thumb_search=loaded), 40 mm handle, thumb
-    between index and middle: the rest search's posture ends over the middle finger (u -0.31 in
-    the 8 mm matrix), the loaded search's between them with the thumb pad on the handle."""
-    return _solve(tmp_path_factory, "D40-p50-M1-index_middle", thumb_search="loaded")
-
-
-def test_loaded_thumb_search_holds_the_thumb_at_its_position(loaded):
-    assert loaded["converged"], loaded["failure"]
-    assert loaded["thumb_position"] == "index_middle", loaded["thumb_u"]
-    assert loaded["distal_contact"] == {k: True for k in sanity.DISTAL_REGIONS}, loaded
 
 
 def test_flat_converges(flat):

@@ -145,12 +145,12 @@ def _rest_u(hand, w, cylinder, thumb, **kw):
 
 
 def test_oblique_handle_lets_the_thumb_reach_every_position(case):
-    """Why decks/matrix_oblique.toml exists. p50 hand, 60 mm handle, rest search: with the
-    bundled placement (axis 10 deg from the across-palm line, thumb CM y searched to 40 deg) no
-    posture clear of the handle puts the thumb tip over the fingers (every position gets one
-    radial of the index, u > 1.5); with the handle 30 deg oblique and CM y to 60 deg each
-    position has a posture whose u lies in the range post.sanity names it by (measured: u =
-    2.61, 1.23, 0.52, -0.16)."""
+    """Why the bundled matrix holds the handle 30 deg oblique. p50 hand, 60 mm handle, rest
+    search: with the former placement (decks/matrix_10deg.toml: axis 10 deg from the
+    across-palm line, thumb CM y searched to 40 deg) no posture clear of the handle puts the
+    thumb tip over the fingers (every position gets one radial of the index, u > 1.5); with
+    the handle 30 deg oblique and CM y to 60 deg each position has a posture whose u lies in
+    the range post.sanity names it by (measured: u = 2.61, 1.23, 0.52, -0.16)."""
     from gripcomfort.post.sanity import THUMB_U, thumb_position
 
     hand, obj, _, _ = case
@@ -164,13 +164,15 @@ def test_oblique_handle_lets_the_thumb_reach_every_position(case):
         assert thumb_position(u) == thumb, (thumb, u)
 
 
-def test_oblique_matrix_loads():
+def test_the_bundled_matrix_is_the_oblique_one_and_the_10_deg_one_is_kept():
     from gripcomfort.conditions import Matrix, default_matrix_path
 
-    m = Matrix.load(default_matrix_path().with_name("matrix_oblique.toml"))
-    conds = m.conditions()
+    conds = Matrix.load().conditions()
     assert len(conds) == 60
     assert {c.object_spec["incline_deg"] for c in conds} == {30.0}
-    assert {(c.parameters["thumb_search"], c.parameters["thumb_cm_y_max_deg"])
-            for c in conds} == {("loaded", 60.0)}
-    assert Matrix.load().conditions()[0].parameters["thumb_cm_y_max_deg"] == 40.0
+    assert {(c.parameters["thumb_search"], c.parameters["thumb_cm_y_max_deg"],
+             c.parameters["thumb_tries"]) for c in conds} == {("loaded", 60.0, 3)}
+    old = Matrix.load(default_matrix_path().with_name("matrix_10deg.toml")).conditions()
+    assert len(old) == 60 and {c.object_spec["incline_deg"] for c in old} == {10.0}
+    assert {(c.parameters["thumb_search"], c.parameters["thumb_cm_y_max_deg"],
+             c.parameters["thumb_tries"]) for c in old} == {("rest", 40.0, 0)}
