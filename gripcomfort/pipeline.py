@@ -200,11 +200,8 @@ class Renderer:
         n = sum(len(t[3]) for t in tasks)
         self._say(f"posing {n} pre-grasp postures ({len(tasks)} hand x handle groups, "
                   f"{min(jobs, len(tasks))} at once)")
-        if jobs <= 1 or len(tasks) == 1:
-            results = (_pose_group(*t) for t in tasks)
-        else:
-            pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)))
-            results = pool.map(_pose_group, *zip(*tasks))
+        pool = ProcessPoolExecutor(min(jobs, len(tasks))) if jobs > 1 and len(tasks) > 1 else None
+        results = pool.map(_pose_group, *zip(*tasks)) if pool else (_pose_group(*t) for t in tasks)
         try:
             for k, (t, poses) in enumerate(zip(tasks, results), 1):
                 self.poses.update(poses)
@@ -212,7 +209,7 @@ class Renderer:
                 self._say(f"[{k}/{len(tasks)}] posed hand {hand_label} round the {d_mm:g} mm "
                           f"handle ({len(poses)} thumb positions)")
         finally:
-            if not (jobs <= 1 or len(tasks) == 1):
+            if pool:
                 pool.shutdown()
 
     def render(self, cond, directory=None):
@@ -495,10 +492,13 @@ def next_swing(tries):
     others = [(o, m) for o, m in tries[:-1] if o != o1]
     across = [(o, m) for o, m in others if m * m1 < 0]
     if across:
-        o0, m0 = min(across, key=lambda t: abs(t[0] - o1))
-        step = -m1 * (o1 - o0) / (m1 - m0)
+        line = min(across, key=lambda t: abs(t[0] - o1))
     elif others and abs(m1 - others[-1][1]) > MIN_RESPONSE_U:
-        o0, m0 = others[-1]
+        line = others[-1]
+    else:
+        line = None
+    if line is not None:           # where the line through it and the kept try crosses 0
+        o0, m0 = line
         step = -m1 * (o1 - o0) / (m1 - m0)
     else:
         step = SWING_PER_U_DEG * m1 * 2 ** len(others)
