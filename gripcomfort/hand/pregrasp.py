@@ -34,8 +34,7 @@ from numba import njit
 
 from gripcomfort.conditions import PARAMETERS, THUMB_SEARCHES
 from gripcomfort.hand.mesh import tet_rates, tet_volumes
-from gripcomfort.hand.posture import (THUMB_POSITIONS, blend, blend_weights, bone_transforms,
-                                     linear_blend)
+from gripcomfort.hand.posture import THUMB_POSITIONS, Rig, blend, blend_weights, bone_transforms
 from gripcomfort.hand.skeleton import FINGERS, Joint
 
 # Skin to object (and thumb to finger) clearance of the pre-grasp posture. 1, not 3: from 3 mm
@@ -351,18 +350,20 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
         bones = [bone_index[b] for b in _descendants(model.joints, joint_of[key].child)]
         return skin[np.isin(owner, bones)]
 
+    rig = Rig(model.joints, model.bones)
+
     def pose_of(nodes, angles):
-        R, t = bone_transforms(model.joints, model.bones, angles)
-        return linear_blend(model.node_x[nodes], w[nodes], model.bones, R, t)
+        return rig.blend(model.node_x[nodes], w[nodes], *rig.transforms(angles))
 
     def close(angles, key, nodes, cap, clearance, gap=gap_mm):
         """Flex `key` in steps up to `cap` while every node far from the joint keeps `gap` and
         every crease node `TOUCH_MM`; True if something stopped it short of `cap`."""
         far = np.linalg.norm(model.node_x[nodes] - joint_of[key].centre, axis=1) > CREASE_MM
+        within = 2.0 * max(gap, TOUCH_MM)   # only nearer than this is compared: exact, faster
         a = angles.get(key, 0.0)
         stopped = False
         while a + STEP_DEG <= cap:
-            c = clearance(pose_of(nodes, dict(angles, **{key: a + STEP_DEG})))
+            c = clearance(pose_of(nodes, dict(angles, **{key: a + STEP_DEG})), within)
             if c.min() < TOUCH_MM or (far.any() and c[far].min() < gap):
                 stopped = True
                 break
@@ -370,7 +371,8 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
         angles[key] = a
         return stopped
 
-    def to_object(x):
+    # clearances (mm); `within`: distances beyond it may come back as inf
+    def to_object(x, within=np.inf):
         return cylinder_clearance(x, cylinder)
 
     angles = {}
@@ -392,11 +394,11 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
     tris = np.asarray(model.skin_tris)
     region = np.asarray(model.skin_region)
 
-    def to_fingers(x):
-        return np.minimum(to_object(x), tree.query(x)[0])
+    def to_fingers(x, within=np.inf):
+        return np.minimum(to_object(x), tree.query(x, distance_upper_bound=within)[0])
 
-    def to_all(x):
-        return np.minimum(to_object(x), hand_tree.query(x)[0])
+    def to_all(x, within=np.inf):
+        return np.minimum(to_object(x), hand_tree.query(x, distance_upper_bound=within)[0])
 
     def u_of(trial):
         x = model.node_x.copy()
@@ -425,8 +427,8 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
         trial = dict(angles, thumb_cm_y=float(cy), thumb_cm_z=float(cz))
         if roll:
             trial["thumb_cm_roll"] = float(roll)
-        if (to_fingers(pose_of(metacarpal, trial)).min() < TOUCH_MM
-                or to_all(pose_of(phalanges, trial)).min() < TOUCH_MM):
+        if (to_fingers(pose_of(metacarpal, trial), 2 * TOUCH_MM).min() < TOUCH_MM
+                or to_all(pose_of(phalanges, trial), 2 * TOUCH_MM).min() < TOUCH_MM):
             continue
         for j, nodes in flexed.items():
             close(trial, j, nodes, CAPS[j], to_all)

@@ -61,3 +61,43 @@ def test_hinge_joints_flex_to_their_limit_without_bones_meeting():
             assert np.allclose(R[j.parent], np.eye(3))  # only this joint moved
             d = g.bone_sdf(C @ R[j.child].T + t[j.child])[:, bi[j.parent]]
             assert d.min() > 0.0, (j.name, ang)
+
+
+def _rodrigues(axis, deg):
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    th = np.radians(deg)
+    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+
+
+def test_compiled_rig_is_the_chain_of_joint_rotations(hand):
+    """The compiled forward kinematics (posture.Rig) against the chain written out in numpy:
+    R_child = R_parent Rl, t_child = R_parent (c - Rl c) + t_parent, Rl the product of the
+    joint's axis rotations (clipped to its limits) and, for the thumb CM, the roll about its
+    child's rest axis; and the blend against the weighted sum of the bone transforms."""
+    from gripcomfort.hand.posture import Rig, _angle_keys
+
+    rng = np.random.default_rng(3)
+    keys = [k for j in hand.joints for k in _angle_keys(j)] + ["thumb_cm_roll"]
+    angles = {k: float(v) for k, v in zip(keys, rng.uniform(-40.0, 120.0, len(keys)))}
+    R, t = bone_transforms(hand.joints, hand.bones, angles)
+    want_R, want_t = {"carpals": np.eye(3)}, {"carpals": np.zeros(3)}
+    pending = list(hand.joints)
+    while pending:
+        j = next(j for j in pending if j.parent in want_R)
+        pending.remove(j)
+        Rl = np.eye(3)
+        for axis, key, (lo, hi) in zip(j.axes, _angle_keys(j), j.limits_deg):
+            Rl = Rl @ _rodrigues(axis, min(max(angles[key], lo), hi))
+        if len(j.axes) == 2:
+            Rl = Rl @ _rodrigues(j.frame[0], angles[f"{j.name}_roll"])
+        Rp, tp = want_R[j.parent], want_t[j.parent]
+        want_R[j.child], want_t[j.child] = Rp @ Rl, Rp @ (j.centre - Rl @ j.centre) + tp
+    for b in hand.bones:
+        assert np.abs(R[b] - want_R[b]).max() < 1e-12, b
+        assert np.abs(t[b] - want_t[b]).max() < 1e-9, b
+    X = hand.node_x[:50]
+    W = rng.uniform(0.0, 1.0, (50, len(hand.bones)))
+    want = sum(W[:, [k]] * (X @ want_R[b].T + want_t[b]) for k, b in enumerate(hand.bones))
+    Ra, ta = Rig(hand.joints, hand.bones).transforms(angles)
+    assert np.abs(Rig.blend(X, W, Ra, ta) - want).max() < 1e-9
