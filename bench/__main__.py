@@ -1,7 +1,8 @@
 """Run every benchmark and write the figures: `python -m bench --out bench/results.json`.
 
 Each module `bench/<area>.py` defines functions named `bench_*` (or one `run`) that return a dict
-of figures (throughput, seconds, counts). `--only AREA` runs one module.
+of figures (throughput, seconds, counts). `--only AREA` runs one module and keeps the other
+modules' figures already in `--out`; each benchmark's figures carry the date they were taken.
 """
 
 import argparse
@@ -43,10 +44,15 @@ def main(argv=None):
                 figures = {"error": traceback.format_exc(limit=3)}
             figures = dict(figures or {})
             figures["bench_wall_s"] = round(time.perf_counter() - t0, 3)
+            figures["date"] = time.strftime("%Y-%m-%d %H:%M:%S")
             results["benchmarks"][key] = figures
             print(json.dumps({key: figures}, indent=1, default=str), flush=True)
 
     out = Path(args.out)
+    if args.only and out.exists():   # the modules not run keep their last figures
+        kept = json.loads(out.read_text()).get("benchmarks", {})
+        results["benchmarks"] = {k: v for k, v in kept.items()
+                                 if k.split(".")[0] not in args.only} | results["benchmarks"]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(out.suffix + ".tmp")
     tmp.write_text(json.dumps(results, indent=2, default=str) + "\n")
