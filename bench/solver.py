@@ -213,17 +213,32 @@ def bench_grasp():
     return out
 
 
-def bench_matrix(mesh_size_mm=None, jobs=2):
-    """The whole default matrix, `gripcomfort run --matrix --jobs 2`, wall seconds (the render
-    alone, then the whole run: render, solve, thumb tuning) at the CI mesh (8 mm;
-    GRIPCOMFORT_BENCH_MATRIX_MM=5 for the paper's mesh, target under 30 minutes). The run's
-    directory is kept where GRIPCOMFORT_BENCH_MATRIX_OUT says (default: a temporary one)."""
+def _matrix_meshes():
+    """Mesh sizes whose matrix benchmark runs: GRIPCOMFORT_BENCH_MATRIX_MM (e.g. "5" or "8,5"),
+    default the CI mesh, 8 mm."""
+    return {float(v) for v in os.environ.get("GRIPCOMFORT_BENCH_MATRIX_MM", "8").split(",")}
+
+
+def bench_matrix():
+    """The whole default matrix at the CI mesh (8 mm), `gripcomfort run --matrix --jobs 2`."""
+    return matrix(8.0) if 8.0 in _matrix_meshes() else None
+
+
+def bench_matrix_5mm():
+    """The same at the paper's mesh (5 mm; target under 30 minutes), when
+    GRIPCOMFORT_BENCH_MATRIX_MM names 5 (`make bench` alone keeps its last figures)."""
+    return matrix(5.0) if 5.0 in _matrix_meshes() else None
+
+
+def matrix(h, jobs=2):
+    """Wall seconds of the whole default matrix at mesh size `h`: the render alone, then the
+    whole run (render, solve, thumb tuning). The run's directory is kept where
+    GRIPCOMFORT_BENCH_MATRIX_OUT says (default: a temporary one)."""
     import pandas as pd
 
     from gripcomfort.conditions import Matrix
     from gripcomfort.pipeline import render_matrix, run_matrix
 
-    h = float(mesh_size_mm or os.environ.get("GRIPCOMFORT_BENCH_MATRIX_MM", 8.0))
     m = Matrix.load(overrides={"mesh_size_mm": h})
     keep = os.environ.get("GRIPCOMFORT_BENCH_MATRIX_OUT")
     with tempfile.TemporaryDirectory() as tmp:
