@@ -350,6 +350,7 @@ def post_solved(files, keys, flat=None):
     None or missing for none). The deck and the result are read once."""
     from gripcomfort.post.regions import read_solved
     from gripcomfort.post.sanity import grasp_sanity
+    from gripcomfort.post.wrap import node_regions, wrap_columns
 
     case = read_solved(files.directory, files.starter)
     row = case.region_row(float(keys.get("sensor_averaging_mm") or 0.0))
@@ -363,9 +364,32 @@ def post_solved(files, keys, flat=None):
                 "max_penetration_mm": s["max_penetration_mm"],
                 "contact_nodes": s["contact_nodes"], "peak_kpa": s["peak_kpa"],
                 "support_force_n": s["support_force_n"]})
+    axis = handle_axis(case)
+    if axis is not None:
+        row.update(wrap_columns(case.res["node_x"], case.force,
+                                node_regions(len(case.res["node_x"]), case.tris, case.tri_region),
+                                *axis))
     if flat is not None and Path(flat).is_file():
         row["figure_failure"] = case_figures(case, files.case_id, flat)
     return row
+
+
+def handle_axis(case):
+    """(point, direction) of a solved case's handle where it is a cylinder, else None: fitted
+    (`solver.from_deck.fit_cylinder`) to the nodes of its lateral surface where it ended, the
+    object's nodes (`grasp.OBJECT_NODE0` on) furthest from their principal axis."""
+    from gripcomfort.grasp import OBJECT_NODE0
+    from gripcomfort.solver.from_deck import fit_cylinder
+
+    ids = np.asarray(case.res["node_ids"])
+    x = np.asarray(case.res["node_x"])[ids >= OBJECT_NODE0]
+    if len(x) < 12:
+        return None
+    c = x.mean(axis=0)
+    a = np.linalg.svd(x - c, full_matrices=False)[2][0]
+    r = np.linalg.norm((x - c) - np.outer((x - c) @ a, a), axis=1)
+    cyl = fit_cylinder(x[r >= r.max() * (1.0 - 1.0e-4)])
+    return None if cyl is None else (cyl[0], cyl[1])
 
 
 def case_figures(case, case_id, flat_path):

@@ -44,6 +44,12 @@ REGION_COUNT = 23
 DIGIT_REGIONS = {"thumb": (1, 2), "index": (3, 4, 5), "middle": (6, 7, 8), "ring": (9, 10, 11),
                  "little": (12, 13, 14)}
 MCP_PALM_REGION = {"index": 15, "middle": 16, "ring": 17, "little": 18}
+# The hand in five parts: the thumb, the fingers' distal, middle and proximal phalanges, the palm
+HAND_PARTS = {"thumb": DIGIT_REGIONS["thumb"]}
+HAND_PARTS.update({k: tuple(DIGIT_REGIONS[f][i] for f in FINGERS)
+                   for i, k in enumerate(("distal", "middle", "proximal"))})
+HAND_PARTS["palm"] = tuple(r for r in range(1, REGION_COUNT + 1)
+                           if not any(r in rs for rs in HAND_PARTS.values()))
 THUMB_POSITIONS = ("radial", "index", "index_middle", "middle")
 
 # Segment lengths as fractions of hand length: metacarpal, proximal, middle, distal phalanx

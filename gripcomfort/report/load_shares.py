@@ -16,13 +16,11 @@ phalanges, the palm):
 
 import numpy as np
 
-from gripcomfort.torques import DIGIT_REGIONS, FINGERS, REGION_COUNT, load_torque_sets
+from gripcomfort.torques import HAND_PARTS, REGION_COUNT, load_torque_sets
 
 REGIONS = range(1, REGION_COUNT + 1)
-PARTS = {"thumb": DIGIT_REGIONS["thumb"]}
-PARTS.update({f"finger {k} phalanges": tuple(DIGIT_REGIONS[f][i] for f in FINGERS)
-              for i, k in enumerate(("distal", "middle", "proximal"))})
-PARTS["palm"] = tuple(r for r in REGIONS if not any(r in rs for rs in PARTS.values()))
+PARTS = {(k if k in ("thumb", "palm") else f"finger {k} phalanges"): rs
+         for k, rs in HAND_PARTS.items()}
 
 
 def load_shares(dataset, sets=None):
@@ -59,6 +57,32 @@ def load_shares(dataset, sets=None):
         rows.append([part, ", ".join(map(str, regions)), mean_assumed] + by_d
                     + [float(share.mean())])
     return headers, rows
+
+
+def wrap_table(dataset):
+    """(headers, rows): per part of the hand (`post.wrap.PARTS`), the median over the converged
+    cases of each diameter of where round the handle it pressed (`wrap_<part>_deg`) and of its
+    push on the handle toward the fingers (`push_<part>_distal_n`); None for a dataset without
+    those columns (not a cylinder)."""
+    from gripcomfort.post.wrap import PARTS as WRAP_PARTS
+
+    if any(f"wrap_{p}_deg" not in dataset.columns for p in WRAP_PARTS):
+        return None
+    df = dataset[dataset["converged"].astype(bool)] if "converged" in dataset else dataset
+    diameters = sorted(df["diameter_mm"].unique())
+    headers = (["part", "regions"] + [f"angle {d:g} mm (deg)" for d in diameters]
+               + [f"push {d:g} mm (N)" for d in diameters])
+    rows = []
+    for part, regions in WRAP_PARTS.items():
+        by_d = [df[df["diameter_mm"] == d] for d in diameters]
+        rows.append([part, ", ".join(map(str, regions))]
+                    + [_whole(g[f"wrap_{part}_deg"].median()) for g in by_d]
+                    + [float(g[f"push_{part}_distal_n"].median()) for g in by_d])
+    return headers, rows
+
+
+def _whole(deg):
+    return None if not np.isfinite(deg) else int(round(float(deg)))
 
 
 def support_share(dataset):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from gripcomfort.io import write_text
 from gripcomfort.report import figures, findings, tables
-from gripcomfort.report.load_shares import load_shares, support_share
+from gripcomfort.report.load_shares import load_shares, support_share, wrap_table
 from gripcomfort.stats.analysis import share_within_one_sd
 from gripcomfort.stats.dataset import diameter_key
 from gripcomfort.stats.paper import paper
@@ -75,6 +75,16 @@ def write_stats(result, dataset, out_dir, measured=None, model=None, source="dat
                   f"{100 * support[1]:.0f} % of the contact force. A fixed handle's support takes "
                   "what the hand does not balance; a handle the hand alone holds "
                   "(object_support = \"held\") has none to take.", ""]
+    wrap = wrap_table(dataset)
+    if wrap is not None:
+        paths += tables.write_table(out, "wrap", *wrap)
+        lines += ["Where round the handle each part pressed (median over the cases, force-"
+                  "weighted within a case: 0° its palm side, 90° its side toward the fingers, "
+                  "180° its top, 270° its side toward the wrist) and its normal push on the "
+                  "handle toward the fingers (N, median; friction not included). Contact short "
+                  "of the top pushes the handle toward the wrist: a handle that the hand alone "
+                  "holds slides that way until the palm or the thumb stops it.", "",
+                  tables.markdown(*wrap)]
     lines += ["## Table 7: eq. 2 regression per diameter (reference p95, middle)", "",
               "Standardised coefficient = coefficient × SD(dummy) / SD(comfort), as JMP.", "",
               tables.markdown(*t7), "## Table 8: fit and error against measured scores", "",

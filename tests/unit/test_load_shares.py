@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gripcomfort.report.load_shares import PARTS, load_shares, support_share
+from gripcomfort.report.load_shares import PARTS, load_shares, support_share, wrap_table
 from gripcomfort.torques import load_torque_sets
 
 
@@ -66,3 +66,27 @@ def test_support_share_is_the_median_over_converged_cases():
                                        (True, 20.0, 40.0), (False, 99.0, 100.0)]])
     assert support_share(df) == pytest.approx((20.0, 0.5))
     assert support_share(df.drop(columns=["support_force_n"])) is None
+
+
+def test_wrap_table_medians_per_diameter():
+    """Three converged cases at 40 mm (distal angles 140, 150, 160°; pushes −4, −6, −8 N) and
+    one at 60 mm, one unconverged case ignored: medians 150° / −6 N at 40 mm; a part never in
+    contact has no angle (—) and pushes 0; a dataset without the columns has no table."""
+    from gripcomfort.post.wrap import PARTS as WRAP_PARTS
+
+    def row(d, deg, push, converged=True):
+        r = {"diameter_mm": d, "converged": converged}
+        for p in WRAP_PARTS:
+            r[f"wrap_{p}_deg"], r[f"push_{p}_distal_n"] = np.nan, 0.0
+        r["wrap_distal_deg"], r["push_distal_distal_n"] = deg, push
+        return r
+
+    df = pd.DataFrame([row(40, 140, -4), row(40, 150, -6), row(40, 160, -8), row(60, 200, 3),
+                       row(40, 10, 50, converged=False)])
+    headers, rows = wrap_table(df)
+    assert headers == ["part", "regions", "angle 40 mm (deg)", "angle 60 mm (deg)",
+                       "push 40 mm (N)", "push 60 mm (N)"]
+    by_part = {r[0]: r[2:] for r in rows}
+    assert by_part["distal"] == [150, 200, -6.0, 3.0]
+    assert by_part["thumb"] == [None, None, 0.0, 0.0]
+    assert wrap_table(df.drop(columns=["wrap_thumb_deg"])) is None
