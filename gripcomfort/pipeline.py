@@ -376,19 +376,14 @@ def post_solved(files, keys, flat=None):
 
 def handle_axis(case):
     """(point, direction) of a solved case's handle where it is a cylinder, else None: fitted
-    (`solver.from_deck.fit_cylinder`) to the nodes of its lateral surface where it ended, the
-    object's nodes (`grasp.OBJECT_NODE0` on) furthest from their principal axis."""
-    from gripcomfort.grasp import OBJECT_NODE0
+    (`solver.from_deck.fit_cylinder`, as the solver fits it) to the nodes of the object's
+    surface where they ended."""
     from gripcomfort.solver.from_deck import fit_cylinder
 
-    ids = np.asarray(case.res["node_ids"])
-    x = np.asarray(case.res["node_x"])[ids >= OBJECT_NODE0]
-    if len(x) < 12:
+    tris = case.object_tris()
+    if tris is None:
         return None
-    c = x.mean(axis=0)
-    a = np.linalg.svd(x - c, full_matrices=False)[2][0]
-    r = np.linalg.norm((x - c) - np.outer((x - c) @ a, a), axis=1)
-    cyl = fit_cylinder(x[r >= r.max() * (1.0 - 1.0e-4)])
+    cyl = fit_cylinder(np.asarray(case.res["node_x"])[np.unique(tris)])
     return None if cyl is None else (cyl[0], cyl[1])
 
 
@@ -401,8 +396,7 @@ def case_figures(case, case_id, flat_path):
         from gripcomfort.report.case_figures import posture, pressure_map
 
         res = case.res
-        obj = [c for c in case.deck.find("/SURF/SEG") if c.title == "OBJECT_SURFACE"]
-        obj_tris = case.node_rows([it[1:4] for it in obj[0].items])
+        obj_tris = case.object_tris()
         flat = np.load(flat_path)
         x0 = res["node_x"] - res["node_u"]
         x0[case.node_rows(flat["node_ids"])] = flat["node_x"]

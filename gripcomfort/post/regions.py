@@ -239,6 +239,12 @@ class SolvedCase:
         """Rows of the result arrays for deck node ids."""
         return np.vectorize(self.index.__getitem__, otypes=[np.int64])(np.asarray(ids, np.int64))
 
+    def object_tris(self):
+        """(m, 3) rows of the result arrays: the object's surface triangles (the deck's
+        OBJECT_SURFACE segments, gripcomfort.grasp); None for a deck without them."""
+        obj = [c for c in self.deck.find("/SURF/SEG") if c.title == "OBJECT_SURFACE"]
+        return self.node_rows([it[1:4] for it in obj[0].items]) if obj else None
+
     def region_row(self, averaging_mm=0.0):
         """The dataset columns of the region statistics (`region_pressures`):
         p{r}_kpa, p{r}_peak_kpa, p{r}_area_mm2 for every region, total_normal_force_n."""

@@ -6,7 +6,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gripcomfort.grasp import OBJECT_NODE0
 from gripcomfort.pipeline import handle_axis
 from gripcomfort.post.wrap import PARTS, contact_angles, node_regions, wrap_columns
 
@@ -70,29 +69,34 @@ def test_node_regions_from_triangles():
 
 
 def test_handle_axis_of_a_solid_cylinder_mesh_where_it_ended():
-    """A hexahedral-like solid cylinder's nodes (interior rings too) and a rigid body's main
-    node at its centre, translated and turned 30° in the palm plane: the fitted axis is the
-    cylinder's, its point on that axis. Hand nodes (ids below OBJECT_NODE0) are ignored."""
+    """A solid cylinder's nodes (interior rings too) and a rigid body's main node at its centre,
+    turned 30° in the palm plane, with hand nodes beside them: fitted to the nodes of the
+    object's surface triangles, the axis is the cylinder's and its point lies on that axis."""
     rng = np.random.default_rng(3)
-    pts = []
+    rings = []
     for along in np.linspace(-65.5, 65.5, 12):
-        for r in (0.0, 10.0, 20.0):
-            k = 1 if r == 0 else 16
-            for phi in np.linspace(0, 360, k, endpoint=False):
-                x, a = _round([phi], 30.0, along=along)
-                pts.append(x[0] + (r - R) * (x[0] - (np.array([60.0, -5.0, 30.0]) + along * a)) / R)
-    obj = np.array(pts)
-    obj = np.vstack([obj, [60.0, -5.0, 30.0]])       # the main node
+        for r in (R, 10.0, 20.0):
+            x, a = _round(np.linspace(0, 360, 16, endpoint=False), 30.0, along=along)
+            centre = np.array([60.0, -5.0, 30.0]) + along * a
+            rings.append(centre + (x - centre) * r / R)
+    obj = np.vstack(rings + [[[60.0, -5.0, 30.0]]])           # the last: the main node
     hand = rng.normal(0.0, 30.0, (50, 3))
-    res = {"node_ids": np.concatenate([np.arange(1, 51), OBJECT_NODE0 + np.arange(len(obj))]),
-           "node_x": np.vstack([hand, obj])}
-    point, direction = handle_axis(SimpleNamespace(res=res))
+    x = np.vstack([hand, obj])
+    # the lateral surface: quads between the r = R rings of consecutive stations, split
+    surface = [50 + 48 * i + np.arange(16) for i in range(12)]
+    tris = [t for lo, hi in zip(surface, surface[1:]) for k in range(16)
+            for t in ((lo[k], lo[(k + 1) % 16], hi[k]), (hi[k], lo[(k + 1) % 16], hi[(k + 1) % 16]))]
+    case = SimpleNamespace(res={"node_x": x}, object_tris=lambda: np.array(tris))
+    point, direction = handle_axis(case)
     _, a = _round([0.0], 30.0)
     assert abs(direction @ a) == pytest.approx(1.0, abs=1e-9)
     off = (point - [60.0, -5.0, 30.0]) - ((point - [60.0, -5.0, 30.0]) @ a) * a
     assert np.linalg.norm(off) < 1e-6
+    # all the object's nodes, interior ones and the main node too, are no cylinder surface
+    every = SimpleNamespace(res={"node_x": x}, object_tris=lambda: np.arange(50, len(x)))
+    assert handle_axis(every) is None
 
 
 def test_handle_axis_none_without_an_object():
-    res = {"node_ids": np.arange(1, 30), "node_x": np.zeros((29, 3))}
-    assert handle_axis(SimpleNamespace(res=res)) is None
+    assert handle_axis(SimpleNamespace(res={"node_x": np.zeros((29, 3))},
+                                       object_tris=lambda: None)) is None
