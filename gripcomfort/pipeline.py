@@ -358,6 +358,7 @@ def post_solved(files, keys, flat=None):
         return row
     s = grasp_sanity(case, keys["mesh_size_mm"], keys["thumb"])
     row.update({"sanity_ok": s["ok"], "distal_contacts": int(sum(s["distal_contact"].values())),
+                "distal_missing": " ".join(s["distal_missing"]),
                 "thumb_position_found": s["thumb_position"], "thumb_ok": s["thumb_ok"],
                 "thumb_u": s["thumb_u"],
                 "penetration_ok": s["penetration_ok"],

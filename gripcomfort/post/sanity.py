@@ -5,7 +5,8 @@ contact force and penetration, the starter deck's REGION_xx skin surfaces) and i
 (ke/ie):
 
 - ``distal_contact``: each finger's distal phalanx (regions 1 thumb, 3 index, 6 middle, 9 ring,
-  12 little) carries contact force: the hand closed around the object;
+  12 little) carries contact force: the hand closed around the object (``distal_missing``
+  names the digits whose distal phalanx does not);
 - ``thumb_side``: where the thumb tip ended across the fingers, along the hand's radial axis +y
   (DESIGN §6): u = (y_thumb − y_middle) / (y_index − y_middle) with y of the final centroids of
   the thumb distal region and of the index / middle finger regions: u ≈ 0 over the middle finger, ≈ 0.5 between index and middle, ≈ 1 over the index,
@@ -80,6 +81,7 @@ def grasp_sanity(case, mesh_size_mm, thumb=None):
     out = {
         "distal_contact": touching,
         "distal_contact_ok": all(touching.values()),
+        "distal_missing": [name for name, on in touching.items() if not on],
         "thumb_u": u,
         "thumb_position": position,
         "thumb_ok": None if thumb is None else position == thumb,

@@ -147,12 +147,22 @@ def test_sanity_fails_an_open_hand(tmp_path):
     s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
     assert not s["distal_contact_ok"] and not s["pressure_ok"] and not s["ok"]
     assert s["penetration_ok"] and s["ke_ok"] and s["contact_nodes"] == 0
+    assert s["distal_missing"] == list(sanity.DISTAL_REGIONS)
+
+
+def test_sanity_names_the_distal_phalanx_that_misses(tmp_path):
+    """Every distal pad loaded but the thumb's (region 1): the hand has not closed, and the
+    thumb is the digit named."""
+    out, starter = _fake_result(tmp_path, [r for r in sanity.DISTAL_REGIONS.values() if r != 1],
+                                40.0)
+    s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
+    assert not s["distal_contact_ok"] and s["distal_missing"] == ["thumb"]
 
 
 def test_sanity_passes_loaded_distal_pads(tmp_path):
     out, starter = _fake_result(tmp_path, list(sanity.DISTAL_REGIONS.values()), 40.0)
     s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
-    assert s["distal_contact_ok"], s["distal_contact"]
+    assert s["distal_contact_ok"] and s["distal_missing"] == [], s["distal_contact"]
     assert s["pressure_ok"] and s["peak_kpa"] < 300.0
     # region means of a uniform 40 kPa load are 40 kPa (border nodes share their force)
     assert 20.0 < s["mean_kpa_range"][0] <= s["mean_kpa_range"][1] < 60.0
