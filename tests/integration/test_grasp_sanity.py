@@ -153,8 +153,9 @@ def test_sanity_fails_an_open_hand(tmp_path):
 def test_sanity_names_the_distal_phalanx_that_misses(tmp_path):
     """Every distal pad loaded but the thumb's (region 1): the hand has not closed, and the
     thumb is the digit named."""
-    out, starter = _fake_result(tmp_path, [r for r in sanity.DISTAL_REGIONS.values() if r != 1],
-                                40.0)
+    thumb = sanity.DISTAL_REGIONS["thumb"]
+    others = [r for r in sanity.DISTAL_REGIONS.values() if r != thumb]
+    out, starter = _fake_result(tmp_path, others, 40.0)
     s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
     assert not s["distal_contact_ok"] and s["distal_missing"] == ["thumb"]
 
