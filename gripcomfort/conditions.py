@@ -56,6 +56,9 @@ PARAMETERS = {
     # Solves more of a case whose thumb ended off its position, its swing turned toward it
     # (gripcomfort.pipeline.tune_thumbs: the paper adjusted the thumb CM torques, §2.3.1); 0: none
     "thumb_tries": 0,
+    # Solves more of a case whose thumb ended at its position with its tip touching nothing, its
+    # CM moment weaker (gripcomfort.pipeline.next_scale); 0: none
+    "thumb_tip_tries": 0,
     # Where along each phalanx the contact force acts in the torque estimate (0 proximal joint,
     # 1 distal joint; the paper: the middle).
     "moment_arm_fraction": 0.5,
@@ -77,7 +80,7 @@ MAGNIFICATION_FROM_MM = 60.0   # torque_sets.toml estimate_diameter_mm
 FRACTIONS = ("moment_arm_fraction",)                         # 0 < value < 1
 ZERO_ALLOWED = ("friction_object", "friction_skin", "sensor_averaging_mm")
 SIGNED = ("thumb_swing_deg",)                                # any finite number
-RUN_ONLY = ("thumb_tries",)   # how a matrix is run, not what a case's deck holds
+RUN_ONLY = ("thumb_tries", "thumb_tip_tries")   # how a matrix is run, not what a deck holds
 FAT_MODELS = ("two_term_kpa", "printed")
 START_POSTURES = ("flat", "pregrasp")
 THUMB_SEARCHES = ("rest", "loaded")   # how hand/pregrasp.py places the thumb

@@ -429,8 +429,10 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
     renderer = Renderer(out_dir, progress)
     renderer.pose_all(conds, jobs if scheduler is None else 1)
     tries = int(matrix.parameters.get("thumb_tries", 0))
+    tip_tries = int(matrix.parameters.get("thumb_tip_tries", 0))
     if tuning is None:
-        tuning = {c.case_id: _kept_tuning(out_dir, c) for c in conds} if tries else {}
+        tuning = ({c.case_id: _kept_tuning(out_dir, c) for c in conds} if tries or tip_tries
+                  else {})
     tuned = {c.case_id: tuple(map(float, tuning.get(c.case_id, UNTUNED))) for c in conds}
     cases = [(c, renderer.render(with_tuning(c, tuned[c.case_id]))) for c in conds]
     rows, todo, busy = {}, [], []
@@ -453,9 +455,10 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
             release(files)
             _report(progress, k, len(todo), row)
             rows[row["case"]] = row
-        if tries:
+        if tries or tip_tries:
             tune_thumbs(renderer, [ct for ct in cases if ct not in busy], rows, tries,
-                        lambda todo: solve_all(todo, jobs, scheduler, dynamic), progress)
+                        lambda todo: solve_all(todo, jobs, scheduler, dynamic), progress,
+                        tip_tries)
     finally:
         for _, files in todo:
             release(files)
@@ -479,10 +482,18 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
 # At 5 mm a thumb too radial often moves further radial whichever way ψ turns, while all 12
 # thumbs of M9 (25 N of thumb force against 9-14 N in the other sets) reach their positions
 # untuned; with the moment 1.8 x stronger four such thumbs ended over the index.
+# With `thumb_tip_tries` = m > 0 a thumb at its position whose tip touches nothing is solved up
+# to m times more with its CM moment weaker (`next_scale`), the try at the position whose tip
+# touches kept: a grip with the thumb pad in the air is not the paper's grip either. At 5 mm
+# the CM moment swings such a thumb 20-57 mm round the handle on its proximal phalanx and the
+# tip stops ~1 mm off, its IP torque balanced by the tissue; with the moment x 0.3 three of
+# four such tips pressed on the handle (and the thumb ended more radial).
 SWING_PER_U_DEG = 40.0    # first step: ψ change per unit of u missed
 MIN_RESPONSE_U = 0.1      # a change of u smaller than this between two tries is noise
 SWING_MAX_DEG = 60.0      # |offset| bound: beyond it the moment would turn past ulnar / dorsal
 THUMB_SCALE_STEP = 1.8    # the stronger moment: M3/M5's thumb force x 1.8 ≈ M9's
+THUMB_SCALE_DOWN = 0.5    # the weaker moment of a thumb whose tip touches nothing
+MIN_SCALE_STEP = 0.05     # factors nearer than this to one tried are not tried
 TUNING_FILE = "thumb_tuning.json"
 UNTUNED = (0.0, 1.0)      # (ψ offset deg, CM moment factor) of a case as the matrix renders it
 
@@ -522,6 +533,23 @@ def _thumb_miss(row):
     return float(row["thumb_u"]) - THUMB_U[row["thumb"]]
 
 
+def _tip_free(row):
+    """True if the thumb's distal phalanx carries no contact force (dataset `distal_missing`)."""
+    return "thumb" in str(row.get("distal_missing") or "").split()
+
+
+def _try_of(offset, scale, row):
+    """A try as thumb_tuning.json records it: [ψ offset, u miss, factor, at position, tip on]."""
+    return [offset, _thumb_miss(row), scale, bool(row["thumb_ok"]), not _tip_free(row)]
+
+
+def _rank(row):
+    """Of two tries the lower is kept: at the position first; of two there, the one whose tip
+    touches; then the nearer u."""
+    return (not row["thumb_ok"], bool(row["thumb_ok"]) and _tip_free(row),
+            abs(_thumb_miss(row)))
+
+
 def next_swing(tries):
     """The ψ offset to try next from the tries so far [[offset_deg, u miss], ...], the kept
     (best) one last: between it and the nearest try on the other side of the position
@@ -545,73 +573,110 @@ def next_swing(tries):
     return float(np.clip(o1 + step, -SWING_MAX_DEG, SWING_MAX_DEG))
 
 
+def next_scale(tries):
+    """The weaker CM moment factor to try for a kept thumb (the last of `tries`) at its position
+    whose tip touches nothing: halfway to the strongest weaker factor tried at its ψ that lost
+    the position, else THUMB_SCALE_DOWN times the weakest tried there that kept it."""
+    o1, _, s1, *_ = tries[-1]
+    same = [t for t in tries if t[0] == o1 and t[2] < s1]
+    lost = [t[2] for t in same if t[3] is False]
+    if lost:
+        return 0.5 * (s1 + max(lost))
+    return THUMB_SCALE_DOWN * min([s1] + [t[2] for t in same])
+
+
 def next_try(tries):
     """The (ψ offset, CM moment factor) to try next from the tries so far
-    [[offset_deg, u miss, factor], ...], the kept one last. A thumb still too radial after a
-    turn of the moment at the matrix's magnitude is tried once with the moment THUMB_SCALE_STEP
-    times stronger at the kept ψ; otherwise ψ turns (`next_swing`) among the tries at the kept
-    factor."""
-    o1, m1, s1 = tries[-1]
-    if m1 > 0 and len(tries) > 1 and all(s == 1.0 for *_, s in tries):
+    [[offset_deg, u miss, factor, at position, tip on], ...], the kept one last. A thumb at its
+    position whose tip touches nothing is tried with a weaker moment at the kept ψ
+    (`next_scale`). A thumb still too radial after a turn of the moment at the matrix's
+    magnitude is tried once with the moment THUMB_SCALE_STEP times stronger at the kept ψ;
+    otherwise ψ turns (`next_swing`) among the tries at the kept factor."""
+    o1, m1, s1, ok1, on1 = tries[-1]
+    if ok1 and not on1:
+        return o1, next_scale(tries)
+    if m1 > 0 and len(tries) > 1 and all(t[2] == 1.0 for t in tries):
         return o1, THUMB_SCALE_STEP
-    return next_swing([[o, m] for o, m, s in tries if s == s1]), s1
+    return next_swing([[t[0], t[1]] for t in tries if t[2] == s1]), s1
 
 
-def _needs_tuning(row, tries):
-    return (bool(row.get("converged")) and row.get("thumb_ok") is False
-            and row.get("thumb_u") is not None and int(row.get("thumb_tries") or 0) < tries)
+def _tried(trial, history):
+    """True if `trial` (ψ offset, factor) repeats a try of `history`."""
+    o, s = trial
+    return any(abs(o - t[0]) < 0.5 and abs(s - t[2]) < MIN_SCALE_STEP for t in history)
 
 
-def tune_thumbs(renderer, cases, rows, tries, solve, progress=print):
+def _needs_tuning(row, tries, tip_tries):
+    """"position" if `row`'s thumb ended off its position with tries of `tries` left, "tip" if
+    at it with its tip touching nothing and tries of `tip_tries` left, else None."""
+    if not row.get("converged") or row.get("thumb_u") is None:
+        return None
+    tip = int(row.get("thumb_tip_tries") or 0)
+    if row.get("thumb_ok") is False and int(row.get("thumb_tries") or 0) - tip < tries:
+        return "position"
+    if row.get("thumb_ok") and _tip_free(row) and tip < tip_tries:
+        return "tip"
+    return None
+
+
+def tune_thumbs(renderer, cases, rows, tries, solve, progress=print, tip_tries=0):
     """Solve again the cases of `cases` ([(condition, CaseFiles)]) whose thumb ended off its
-    position (`rows`: case → row, updated), in rounds, each case at most `tries` times.
-    `solve([(condition, files)])` yields (files, result) as they finish."""
+    position, each at most `tries` times, or at it with its tip touching nothing, at most
+    `tip_tries` times (`rows`: case → row, updated), in rounds. `solve([(condition, files)])`
+    yields (files, result) as they finish."""
     import shutil
 
     by_case = {c.case_id: (c, f) for c, f in cases}
-    for round_ in range(1, tries + 1):
-        redo = [cid for cid in by_case if _needs_tuning(rows.get(cid, {}), tries)]
+    for round_ in range(1, tries + tip_tries + 1):
+        goal = {cid: _needs_tuning(rows.get(cid, {}), tries, tip_tries) for cid in by_case}
+        redo = [cid for cid, g in goal.items() if g]
         if not redo:
             return
         todo, history, trial = [], {}, {}
         for cid in redo:
             cond, files = by_case[cid]
             path = files.directory / TUNING_FILE
-            past = [p if len(p) == 3 else [*p, 1.0]     # files of a swing-only tuning
+            # files of earlier versions: swing only, or without the position and tip states
+            past = [[*p, 1.0, None, None][:5]
                     for p in (json.loads(path.read_text()) if path.is_file() else [])]
             offset, scale = row_tuning(rows[cid])
             past = [p for p in past if (p[0], p[2]) != (offset, scale)]
-            history[cid] = past + [[offset, _thumb_miss(rows[cid]), scale]]
+            history[cid] = past + [_try_of(offset, scale, rows[cid])]
             trial[cid] = next_try(history[cid])
-            if any(abs(trial[cid][0] - o) < 0.5 and s == trial[cid][1]
-                   for o, _, s in history[cid]):
+            if _tried(trial[cid], history[cid]):
                 continue          # tried already (at the bound): nothing new to learn there
             tried = with_tuning(cond, trial[cid])
             todo.append((tried, renderer.render(tried, files.directory.with_name(f"{cid}.try"))))
         if not todo:
             return
-        progress(f"thumb tuning, round {round_} of at most {tries}: {len(todo)} cases off "
-                 "their thumb position")
+        tips = sum(goal[f.case_id] == "tip" for _, f in todo)
+        progress(f"thumb tuning, round {round_} of at most {tries + tip_tries}: "
+                 f"{len(todo) - tips} cases off their thumb position"
+                 + (f", {tips} with its tip touching nothing" if tip_tries else ""))
         for k, (try_files, result) in enumerate(solve(todo), 1):
             cid = try_files.case_id
             (offset, scale), files = trial[cid], by_case[cid][1]
             new, old = result["row"], rows[cid]
             n = int(old.get("thumb_tries") or 0) + 1
+            count = {"thumb_tries": n}
+            if tip_tries:
+                count["thumb_tip_tries"] = (int(old.get("thumb_tip_tries") or 0)
+                                            + (goal[cid] == "tip"))
             placed = bool(new.get("converged")) and new.get("thumb_u") is not None
             if placed:
-                history[cid].append([offset, _thumb_miss(new), scale])
-            if placed and (new["thumb_ok"] or abs(_thumb_miss(new)) < abs(_thumb_miss(old))):
+                history[cid].append(_try_of(offset, scale, new))
+            if placed and _rank(new) < _rank(old):
                 for f in (try_files.starter, try_files.engine):   # the deck solved is the case's
                     shutil.copyfile(f, files.directory / f.name)
-                new.update(thumb_swing_tuned_deg=offset, thumb_cm_scale_tuned=scale,
-                           thumb_tries=n)
+                new.update(thumb_swing_tuned_deg=offset, thumb_cm_scale_tuned=scale, **count)
                 rows[cid], verdict = land(files, result), "kept"
             else:
-                rows[cid], verdict = dict(old, thumb_tries=n), "the earlier kept"
+                rows[cid], verdict = dict(old, **count), "the earlier kept"
                 write_json(files.row, rows[cid])
             write_json(files.directory / TUNING_FILE, history[cid])
             shutil.rmtree(try_files.directory, ignore_errors=True)
-            where = (f"thumb at {new['thumb_position_found']} (u {new['thumb_u']:.2f})" if placed
+            where = (f"thumb at {new['thumb_position_found']} (u {new['thumb_u']:.2f}), tip "
+                     f"{'free' if _tip_free(new) else 'on'}" if placed
                      else f"FAILED ({new.get('failure')})")
             progress(f"[{k}/{len(todo)}] {cid}: swing {offset:+.0f} deg, CM moment x{scale:g}, "
                      f"{where}; {verdict}")

@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from gripcomfort import InputError
+from gripcomfort.conditions import RUN_ONLY
 from gripcomfort.diagnose import errors
 from gripcomfort.io import write_json, write_text
 
@@ -137,11 +138,11 @@ class PipelineSimulator:
                       f"{solve or 'no overrides'} in {solve_dir}")
         m = self.matrix.with_overrides(solve)
         kw = {}
-        if solve and int(m.parameters.get("thumb_tries", 0)):
+        if solve and any(int(m.parameters.get(k, 0)) for k in RUN_ONLY):
             # one parameter changed, the thumb CM torques those the baseline was tuned to:
             # a re-tuning would mix the thumb's new place into the parameter's effect
             kw["tuning"] = self._baseline_tuning()
-            m = m.with_overrides({"thumb_tries": 0})
+            m = m.with_overrides({k: 0 for k in RUN_ONLY})
         path = run_matrix(m, solve_dir, jobs=self.jobs, case_ids=self.case_ids,
                           progress=self.progress, dynamic=self.dynamic,
                           scheduler=self.scheduler, **kw)

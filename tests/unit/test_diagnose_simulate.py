@@ -74,7 +74,8 @@ def test_one_cached_directory_per_override_set(tmp_path, fake_pipeline):
     # the bundled matrix tunes its thumbs (thumb_tries 3): an override set keeps the baseline's
     assert fake_pipeline[0] == ({"mesh_size_mm": 12.0}, tmp_path / "baseline", None)
     assert fake_pipeline[1] == ({"mesh_size_mm": 12.0, "friction_object": 0.35,
-                                 "thumb_tries": 0}, d, {"D60-p50-M1-middle": (-20.0, 1.8)})
+                                 "thumb_tries": 0, "thumb_tip_tries": 0}, d,
+                                {"D60-p50-M1-middle": (-20.0, 1.8)})
     note = json.loads((d / "overrides.json").read_text())
     assert note["overrides"] == {"friction_object": 0.35}
     assert note["cases"] == ["D60-p50-M1-middle", "D60-p50-M1-index"]

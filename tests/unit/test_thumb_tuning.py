@@ -1,12 +1,13 @@
 """The thumb tuning of the matrix pipeline (pipeline.tune_thumbs): a case whose thumb ended off
-its position is solved again with its CM moment turned toward it or made stronger, the better
-try kept.
+its position is solved again with its CM moment turned toward it or made stronger, one whose
+thumb tip touches nothing with the moment weaker, the better try kept.
 
 The solver is replaced by a stand-in whose thumb ends at
 u = U0 − SLOPE · offset − REACH · (factor − 1) (offset: the swing added to ψ, factor: that of
-the CM moment, both read back from the rendered deck), so the exact sequence of tries is
-known: an "index" thumb (THUMB_U 1.0, named when 0.75 ≤ u < 1.5) from U0 = 1.9 misses by 0.9;
-the first try is 40 °/u × 0.9 = +36 °, where u = 1.9 − 0.025 · 36 = 1.0 → named "index".
+the CM moment, both read back from the rendered deck), its tip touching when factor ≤ TIP_AT
+(default: always), so the exact sequence of tries is known: an "index" thumb (THUMB_U 1.0,
+named when 0.75 ≤ u < 1.5) from U0 = 1.9 misses by 0.9; the first try is 40 °/u × 0.9 = +36 °,
+where u = 1.9 − 0.025 · 36 = 1.0 → named "index".
 """
 
 import json
@@ -15,8 +16,9 @@ from pathlib import Path
 import pytest
 
 from gripcomfort.conditions import Matrix
-from gripcomfort.pipeline import (SWING_MAX_DEG, SWING_PER_U_DEG, THUMB_SCALE_STEP, TUNING_FILE,
-                                  case_files, deck_hash, land, next_swing, next_try, tune_thumbs)
+from gripcomfort.pipeline import (SWING_MAX_DEG, SWING_PER_U_DEG, THUMB_SCALE_DOWN,
+                                  THUMB_SCALE_STEP, TUNING_FILE, case_files, deck_hash, land,
+                                  next_scale, next_swing, next_try, tune_thumbs)
 from gripcomfort.post.sanity import thumb_position
 
 U0, SLOPE = 1.9, 0.025
@@ -41,28 +43,31 @@ class FakeRenderer:
         return files
 
 
-def fake_result(cond_thumb, files, u0=U0, slope=SLOPE, reach=0.0, converged=True):
+def fake_result(cond_thumb, files, u0=U0, slope=SLOPE, reach=0.0, converged=True,
+                tip_at=float("inf")):
     swing, factor = map(float, files.starter.read_text().split()[1:])
     u = u0 - slope * swing - reach * (factor - 1.0)
     return {"row": {"case": files.case_id, "thumb": cond_thumb, "converged": converged,
                     "thumb_u": u, "thumb_position_found": thumb_position(u),
-                    "thumb_ok": thumb_position(u) == cond_thumb, "deck_hash": deck_hash(files)},
+                    "thumb_ok": thumb_position(u) == cond_thumb, "deck_hash": deck_hash(files),
+                    "distal_missing": "" if factor <= tip_at else "thumb"},
             "outputs": {"summary.json": json.dumps({"swing": swing}).encode()}}
 
 
-def _case(tmp_path, thumb="index"):
+def _case(tmp_path, thumb="index", **response):
     m = Matrix.load()
     cond = next(c for c in m.conditions() if c.thumb == thumb)
     renderer = FakeRenderer(tmp_path)
     files = renderer.render(cond)
-    row = land(files, fake_result(thumb, files))
+    row = land(files, fake_result(thumb, files, **response))
     return renderer, cond, files, row
 
 
-def _tune_recording(tmp_path, tries, **response):
-    """Tune the "index" case of `_case` against `fake_result(**response)` with `tries`; returns
-    its CaseFiles and the (thumb_swing_deg, thumb_cm_torque_scale) of every try solved."""
-    renderer, cond, files, row = _case(tmp_path)
+def _tune_recording(tmp_path, tries, tip_tries=0, **response):
+    """Tune the "index" case of `_case` against `fake_result(**response)` with `tries` and
+    `tip_tries`; returns its CaseFiles and the (thumb_swing_deg, thumb_cm_torque_scale) of every
+    try solved."""
+    renderer, cond, files, row = _case(tmp_path, **response)
     tried = []
 
     def solve(todo):
@@ -71,7 +76,7 @@ def _tune_recording(tmp_path, tries, **response):
             yield f, fake_result(c.thumb, f, **response)
 
     tune_thumbs(renderer, [(cond, files)], {cond.case_id: row}, tries, solve,
-                progress=lambda s: None)
+                progress=lambda s: None, tip_tries=tip_tries)
     return files, tried
 
 
@@ -89,18 +94,36 @@ def test_next_swing_first_step_bracket_secant_growth_and_bound():
     assert next_swing([[0.0, -9.0]]) == -SWING_MAX_DEG
 
 
+def off(offset, miss, factor):
+    """A try whose thumb ended off its position (its tip touching)."""
+    return [offset, miss, factor, False, True]
+
+
 def test_next_try_strengthens_a_thumb_still_radial_after_a_turn_once():
     # the first try turns ψ; a thumb too ulnar only ever turns
-    assert next_try([[0.0, 0.45, 1.0]]) == (pytest.approx(SWING_PER_U_DEG * 0.45), 1.0)
-    assert next_try([[18.0, 0.5, 1.0], [0.0, -0.3, 1.0]])[1] == 1.0
+    assert next_try([off(0.0, 0.45, 1.0)]) == (pytest.approx(SWING_PER_U_DEG * 0.45), 1.0)
+    assert next_try([off(18.0, 0.5, 1.0), off(0.0, -0.3, 1.0)])[1] == 1.0
     # still radial after the turn: the stronger moment at the kept ψ
-    assert next_try([[18.0, 0.6, 1.0], [0.0, 0.45, 1.0]]) == (0.0, THUMB_SCALE_STEP)
+    assert next_try([off(18.0, 0.6, 1.0), off(0.0, 0.45, 1.0)]) == (0.0, THUMB_SCALE_STEP)
     # then ψ turns among the tries at that factor (one: the first-step rule)
-    got = next_try([[18.0, 0.6, 1.0], [0.0, 0.45, 1.0], [0.0, 0.3, THUMB_SCALE_STEP]])
+    got = next_try([off(18.0, 0.6, 1.0), off(0.0, 0.45, 1.0), off(0.0, 0.3, THUMB_SCALE_STEP)])
     assert got == (pytest.approx(SWING_PER_U_DEG * 0.3), THUMB_SCALE_STEP)
     # the stronger moment not kept: ψ goes on at the matrix's magnitude, never stronger again
-    got = next_try([[0.0, 0.6, THUMB_SCALE_STEP], [18.0, 0.6, 1.0], [0.0, 0.45, 1.0]])
+    got = next_try([off(0.0, 0.6, THUMB_SCALE_STEP), off(18.0, 0.6, 1.0), off(0.0, 0.45, 1.0)])
     assert got == (pytest.approx(next_swing([[18.0, 0.6], [0.0, 0.45]])), 1.0)
+
+
+def test_next_try_weakens_the_moment_of_a_thumb_whose_tip_touches_nothing():
+    """At its position with the tip free: the moment THUMB_SCALE_DOWN times weaker at the kept
+    ψ; again weaker while the position holds; halfway back once a weaker one lost it."""
+    free = [12.0, 0.1, 1.0, True, False]
+    assert next_try([off(0.0, 0.9, 1.0), free]) == (12.0, THUMB_SCALE_DOWN)
+    held = [12.0, 0.3, THUMB_SCALE_DOWN, True, False]          # weaker, still free
+    assert next_scale([off(0.0, 0.9, 1.0), held, free]) == pytest.approx(THUMB_SCALE_DOWN ** 2)
+    lost = [12.0, 0.6, THUMB_SCALE_DOWN, False, True]           # weaker, off the position
+    assert next_scale([lost, free]) == pytest.approx(0.5 * (1.0 + THUMB_SCALE_DOWN))
+    # a try at another ψ does not count
+    assert next_scale([[0.0, 0.6, THUMB_SCALE_DOWN, False, True], free]) == THUMB_SCALE_DOWN
 
 
 def test_a_thumb_the_turn_does_not_move_reaches_with_the_stronger_moment(tmp_path):
@@ -137,8 +160,8 @@ def test_tuning_moves_the_thumb_to_its_position_and_keeps_that_deck(tmp_path):
     assert deck_hash(files) == got["deck_hash"]
     assert files.starter.read_text() == "swing 36.0 1.0\n"
     history = json.loads((files.directory / TUNING_FILE).read_text())
-    assert history == [[0.0, pytest.approx(U0 - 1.0), 1.0],
-                       [36.0, pytest.approx(U0 - SLOPE * 36 - 1), 1.0]]
+    assert history == [[0.0, pytest.approx(U0 - 1.0), 1.0, False, True],
+                       [36.0, pytest.approx(U0 - SLOPE * 36 - 1), 1.0, True, True]]
     assert not files.directory.with_name(f"{cond.case_id}.try").exists()
 
 
@@ -178,3 +201,59 @@ def test_a_thumb_at_the_bound_is_not_tried_there_again(tmp_path):
     assert tried == [(pytest.approx(36.0), 1.0), (pytest.approx(36.0), THUMB_SCALE_STEP),
                      (SWING_MAX_DEG, 1.0)]
     assert json.loads(files.row.read_text())["thumb_swing_tuned_deg"] == SWING_MAX_DEG
+
+
+def test_a_thumb_at_its_position_with_its_tip_free_keeps_the_weaker_moment_that_presses(tmp_path):
+    """A thumb that reaches its position on the first try (+36°) but whose tip touches only with
+    the moment at most 0.6 times the matrix's: the second try halves the moment at +36°
+    (u = 1.0 + 0.2 · 0.5 = 1.1, still "index"), its tip touches, and that deck is kept."""
+    files, tried = _tune_recording(tmp_path, 3, 2, reach=0.2, tip_at=0.6)
+    got = json.loads(files.row.read_text())
+    assert tried == [(pytest.approx(36.0), 1.0), (pytest.approx(36.0), THUMB_SCALE_DOWN)]
+    assert got["thumb_ok"] and got["distal_missing"] == ""
+    assert got["thumb_cm_scale_tuned"] == THUMB_SCALE_DOWN
+    assert (got["thumb_tries"], got["thumb_tip_tries"]) == (2, 1)
+    assert files.starter.read_text() == f"swing {got['thumb_swing_tuned_deg']} 0.5\n"
+
+
+def test_a_weaker_moment_that_loses_the_position_is_not_kept(tmp_path):
+    """As above, but the weaker moment swings the thumb off its position (REACH 1.5: u 1.75 at
+    x0.5, "radial"): that try is not kept; the next is halfway back (x0.75, u 1.375, "index"),
+    where the tip touches (TIP_AT 0.8) and which is kept."""
+    files, tried = _tune_recording(tmp_path, 3, 2, reach=1.5, tip_at=0.8)
+    got = json.loads(files.row.read_text())
+    assert [t[1] for t in tried] == [1.0, THUMB_SCALE_DOWN, 0.75]
+    assert got["thumb_ok"] and got["distal_missing"] == "" and got["thumb_cm_scale_tuned"] == 0.75
+
+
+def test_a_thumb_tip_touching_nothing_is_tuned_only_within_its_own_tries(tmp_path):
+    """Without `tip_tries` a thumb at its position is left whatever its tip does; with them,
+    a case that has made them is left too; and the position's tries are its own."""
+    renderer, cond, files, row = _case(tmp_path, u0=1.0, tip_at=0.6)
+    assert row["thumb_ok"] and row["distal_missing"] == "thumb"
+
+    def solve(todo):
+        raise AssertionError("nothing to solve")
+
+    for tip_tries, made in ((0, 0), (1, 1)):
+        rows = {cond.case_id: dict(row, thumb_tries=made, thumb_tip_tries=made)}
+        tune_thumbs(renderer, [(cond, files)], rows, 3, solve, progress=lambda s: None,
+                    tip_tries=tip_tries)
+    # a weaker moment that loses the position is not kept, and its one tip try made, the case
+    # at its position is left
+    files, tried = _tune_recording(tmp_path / "other", 3, 1, u0=1.0, reach=1.5, tip_at=0.0)
+    assert tried == [(0.0, THUMB_SCALE_DOWN)]
+    assert json.loads(files.row.read_text())["thumb_ok"]
+    # three tries made, one of them for the tip: a thumb off its position has one more
+    renderer, cond, files, row = _case(tmp_path / "third")
+    solved = []
+
+    def solve_off(todo):
+        for c, f in todo:
+            solved.append(c.case_id)
+            yield f, fake_result(c.thumb, f, slope=0.0)
+
+    rows = {cond.case_id: dict(row, thumb_tries=3, thumb_tip_tries=1)}
+    tune_thumbs(renderer, [(cond, files)], rows, 3, solve_off, progress=lambda s: None,
+                tip_tries=1)
+    assert solved == [cond.case_id]
