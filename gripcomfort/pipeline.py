@@ -543,6 +543,13 @@ def _try_of(offset, scale, row):
     return [offset, _thumb_miss(row), scale, bool(row["thumb_ok"]), not _tip_free(row)]
 
 
+def _padded_try(entry):
+    """A thumb_tuning.json entry in the current form; entries of earlier versions lack the
+    factor (swing-only tuning: 1.0) or the position and tip states (unknown: None)."""
+    entry = list(entry) + [1.0] * (len(entry) < 3)
+    return entry + [None] * (5 - len(entry))
+
+
 def _rank(row):
     """Of two tries the lower is kept: at the position first; of two there, the one whose tip
     touches; then the nearer u."""
@@ -582,7 +589,7 @@ def next_scale(tries):
     lost = [t[2] for t in same if t[3] is False]
     if lost:
         return 0.5 * (s1 + max(lost))
-    return THUMB_SCALE_DOWN * min([s1] + [t[2] for t in same])
+    return THUMB_SCALE_DOWN * min([s1] + [t[2] for t in same if t[3]])
 
 
 def next_try(tries):
@@ -636,8 +643,7 @@ def tune_thumbs(renderer, cases, rows, tries, solve, progress=print, tip_tries=0
         for cid in redo:
             cond, files = by_case[cid]
             path = files.directory / TUNING_FILE
-            # files of earlier versions: swing only, or without the position and tip states
-            past = [[*p, 1.0, None, None][:5]
+            past = [_padded_try(p)
                     for p in (json.loads(path.read_text()) if path.is_file() else [])]
             offset, scale = row_tuning(rows[cid])
             past = [p for p in past if (p[0], p[2]) != (offset, scale)]

@@ -18,7 +18,8 @@ import pytest
 from gripcomfort.conditions import Matrix
 from gripcomfort.pipeline import (SWING_MAX_DEG, SWING_PER_U_DEG, THUMB_SCALE_DOWN,
                                   THUMB_SCALE_STEP, TUNING_FILE, case_files, deck_hash, land,
-                                  next_scale, next_swing, next_try, tune_thumbs)
+                                  _padded_try, next_scale, next_swing, next_try,
+                                  tune_thumbs)
 from gripcomfort.post.sanity import thumb_position
 
 U0, SLOPE = 1.9, 0.025
@@ -111,6 +112,15 @@ def test_next_try_strengthens_a_thumb_still_radial_after_a_turn_once():
     # the stronger moment not kept: ψ goes on at the matrix's magnitude, never stronger again
     got = next_try([off(0.0, 0.6, THUMB_SCALE_STEP), off(18.0, 0.6, 1.0), off(0.0, 0.45, 1.0)])
     assert got == (pytest.approx(next_swing([[18.0, 0.6], [0.0, 0.45]])), 1.0)
+
+
+def test_tuning_files_of_earlier_versions_are_read_with_unknown_states():
+    assert _padded_try([12.0, 0.3]) == [12.0, 0.3, 1.0, None, None]
+    assert _padded_try([12.0, 0.3, 1.8]) == [12.0, 0.3, 1.8, None, None]
+    assert _padded_try([12.0, 0.3, 0.5, True, False]) == [12.0, 0.3, 0.5, True, False]
+    # an old try at a weaker factor neither kept the position nor lost it: not counted
+    free = [12.0, 0.1, 1.0, True, False]
+    assert next_scale([_padded_try([12.0, 0.2, 0.5]), free]) == THUMB_SCALE_DOWN
 
 
 def test_next_try_weakens_the_moment_of_a_thumb_whose_tip_touches_nothing():
