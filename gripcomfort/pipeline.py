@@ -360,7 +360,7 @@ def post_solved(files, keys, flat=None):
     row.update({"sanity_ok": s["ok"], "distal_contacts": int(sum(s["distal_contact"].values())),
                 "distal_missing": " ".join(s["distal_missing"]),
                 "thumb_position_found": s["thumb_position"], "thumb_ok": s["thumb_ok"],
-                "thumb_u": s["thumb_u"],
+                "thumb_u": s["thumb_u"], "thumb_tip_on": s["thumb_tip_on"] or "",
                 "penetration_ok": s["penetration_ok"],
                 "max_penetration_mm": s["max_penetration_mm"],
                 "contact_nodes": s["contact_nodes"], "peak_kpa": s["peak_kpa"],

@@ -106,6 +106,15 @@ def sensor_average(node_x, node_p_kpa, node_area, tris, radius_mm):
     return out
 
 
+def skin_contact(res):
+    """Normal force (kN) per node from skin pressed on skin: the self-contact interfaces of a
+    result.npz (`res`, a mapping); zeros for a result without per-interface arrays."""
+    if "interface_self" not in res:
+        return np.zeros(len(res["node_x"]))
+    own = np.asarray(res["interface_self"], bool)
+    return np.asarray(res["interface_node_force"])[own].sum(axis=0)
+
+
 def object_contact(res):
     """Normal force (kN) and penetration (mm) per node from contact with the object: the
     interfaces of a result.npz (`res`, a mapping) other than self contact, since skin pressed on

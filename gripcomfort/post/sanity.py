@@ -6,7 +6,10 @@ contact force and penetration, the starter deck's REGION_xx skin surfaces) and i
 
 - ``distal_contact``: each finger's distal phalanx (regions 1 thumb, 3 index, 6 middle, 9 ring,
   12 little) carries contact force: the hand closed around the object (``distal_missing``
-  names the digits whose distal phalanx does not);
+  names the digits whose distal phalanx does not). The fingers' must press on the object; the
+  thumb's on the object or on skin (self contact: the fingers), since the positions it is
+  placed at lay it over the fingers, which round a 40 mm handle cover the handle where the
+  thumb reaches (``thumb_tip_on``: "handle", "skin" or None);
 - ``thumb_side``: where the thumb tip ended across the fingers, along the hand's radial axis +y
   (DESIGN §6): u = (y_thumb − y_middle) / (y_index − y_middle) with y of the final centroids of
   the thumb distal region and of the index / middle finger regions: u ≈ 0 over the middle finger, ≈ 0.5 between index and middle, ≈ 1 over the index,
@@ -26,7 +29,7 @@ import json
 
 import numpy as np
 
-from gripcomfort.post.regions import region_pressures
+from gripcomfort.post.regions import region_pressures, skin_contact
 
 DISTAL_REGIONS = {"thumb": 1, "index": 3, "middle": 6, "ring": 9, "little": 12}
 FINGER_REGIONS = {"index": (3, 4, 5), "middle": (6, 7, 8)}
@@ -70,6 +73,10 @@ def grasp_sanity(case, mesh_size_mm, thumb=None):
     stats = region_pressures(node_x, case.force, tris, reg)
 
     touching = {name: bool(stats[r]["force_n"] > 0) for name, r in DISTAL_REGIONS.items()}
+    tip = DISTAL_REGIONS["thumb"]
+    on_skin = region_pressures(node_x, skin_contact(case.res), tris, reg)[tip]["force_n"] > 0
+    tip_on = "handle" if touching["thumb"] else ("skin" if on_skin else None)
+    touching["thumb"] = tip_on is not None
     u = thumb_u(node_x, tris, reg)
     position = thumb_position(u)
     pen = float(np.max(case.penetration, initial=0.0))
@@ -82,6 +89,7 @@ def grasp_sanity(case, mesh_size_mm, thumb=None):
         "distal_contact": touching,
         "distal_contact_ok": all(touching.values()),
         "distal_missing": [name for name, on in touching.items() if not on],
+        "thumb_tip_on": tip_on,
         "thumb_u": u,
         "thumb_position": position,
         "thumb_ok": None if thumb is None else position == thumb,

@@ -110,9 +110,10 @@ def test_flat_pressures_physiological(flat):
 FAKE_MM = 10.0   # the coarsest mesh on which every bone has a body of its own
 
 
-def _fake_result(tmp_path, loaded_regions, pressure_kpa):
+def _fake_result(tmp_path, loaded_regions, pressure_kpa, skin_regions=()):
     """A rendered 10 mm case with a hand-made result: nodes at rest, `pressure_kpa` on the
-    nodes of `loaded_regions` (force = pressure × tributary area)."""
+    nodes of `loaded_regions` (force = pressure × tributary area) from the object and, if
+    `skin_regions`, on theirs from skin (a self-contact interface)."""
     import json
 
     import numpy as np
@@ -128,13 +129,22 @@ def _fake_result(tmp_path, loaded_regions, pressure_kpa):
     tris, reg = deck_region_triangles(deck, index)
     x = np.asarray(deck.node_x)
     area = np.bincount(tris.ravel(), np.repeat(triangle_areas(x, tris) / 3, 3), minlength=len(x))
-    on = np.zeros(len(x), bool)
-    on[np.unique(tris[np.isin(reg, loaded_regions)])] = True
-    fn = np.where(on, kpa_to_gpa(pressure_kpa) * area, 0.0)
+
+    def force(regions):
+        on = np.zeros(len(x), bool)
+        on[np.unique(tris[np.isin(reg, regions)])] = True
+        return np.where(on, kpa_to_gpa(pressure_kpa) * area, 0.0)
+
+    fn = force(loaded_regions)
     out = tmp_path / "res"
     out.mkdir()
+    interfaces = {}
+    if skin_regions:
+        interfaces = dict(interface_self=np.array([False, True]),
+                          interface_node_force=np.stack([fn, force(skin_regions)]),
+                          interface_node_penetration=np.zeros((2, len(x))))
     np.savez(out / "result.npz", node_ids=deck.node_ids, node_x=x, node_contact_force=fn,
-             node_penetration=np.zeros(len(x)))
+             node_penetration=np.zeros(len(x)), **interfaces)
     (out / "summary.json").write_text(json.dumps({"ke_ratio": 1e-6}))
     return out, files.starter
 
@@ -155,6 +165,19 @@ def test_sanity_names_the_distal_phalanx_that_misses(tmp_path):
     out, starter = _fake_result(tmp_path, others, 40.0)
     s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
     assert not s["distal_contact_ok"] and s["distal_missing"] == ["thumb"]
+
+
+def test_sanity_counts_a_thumb_tip_on_the_fingers_but_no_finger_tip_on_skin(tmp_path):
+    """The thumb's distal phalanx pressed on the fingers (self contact), as its positions lay
+    it, closes the hand; a finger's pressed only on skin does not touch the handle."""
+    thumb, index = sanity.DISTAL_REGIONS["thumb"], sanity.DISTAL_REGIONS["index"]
+    rest = [r for r in sanity.DISTAL_REGIONS.values() if r not in (thumb, index)]
+    out, starter = _fake_result(tmp_path, rest + [index], 40.0, skin_regions=[thumb])
+    s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
+    assert s["distal_contact_ok"] and s["thumb_tip_on"] == "skin", s
+    out, starter = _fake_result(tmp_path / "b", rest + [thumb], 40.0, skin_regions=[index])
+    s = sanity.grasp_sanity(read_solved(out, starter), FAKE_MM)
+    assert s["distal_missing"] == ["index"] and s["thumb_tip_on"] == "handle", s
 
 
 def test_sanity_passes_loaded_distal_pads(tmp_path):
