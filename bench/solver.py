@@ -214,9 +214,10 @@ def bench_grasp():
 
 
 def _matrix_meshes():
-    """Mesh sizes whose matrix benchmark runs: GRIPCOMFORT_BENCH_MATRIX_MM (e.g. "5" or "8,5"),
-    default the CI mesh, 8 mm."""
-    return {float(v) for v in os.environ.get("GRIPCOMFORT_BENCH_MATRIX_MM", "8").split(",")}
+    """Mesh sizes whose matrix benchmark runs: GRIPCOMFORT_BENCH_MATRIX_MM (e.g. "5" or "8,5";
+    empty: none), default the CI mesh, 8 mm."""
+    sizes = os.environ.get("GRIPCOMFORT_BENCH_MATRIX_MM", "8")
+    return {float(v) for v in sizes.split(",") if v.strip()}
 
 
 def bench_matrix():
