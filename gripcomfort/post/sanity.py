@@ -73,8 +73,8 @@ def grasp_sanity(case, mesh_size_mm, thumb=None):
     stats = region_pressures(node_x, case.force, tris, reg)
 
     touching = {name: bool(stats[r]["force_n"] > 0) for name, r in DISTAL_REGIONS.items()}
-    tip = DISTAL_REGIONS["thumb"]
-    on_skin = region_pressures(node_x, skin_contact(case.res), tris, reg)[tip]["force_n"] > 0
+    tip_nodes = np.unique(tris[reg == DISTAL_REGIONS["thumb"]])
+    on_skin = skin_contact(case.res)[tip_nodes].sum() > 0
     tip_on = "handle" if touching["thumb"] else ("skin" if on_skin else None)
     touching["thumb"] = tip_on is not None
     u = thumb_u(node_x, tris, reg)
