@@ -93,10 +93,12 @@ def _grasp_walls(tmp, n, mesh_size_mm, jobs, address):
     return out
 
 
-def bench_scale(cases=8, jobs=2, grasp_cases=0, mesh_size_mm=12.0):
+def bench_scale(cases=8, jobs=2, grasp_cases=0, mesh_size_mm=10.0):
     """Seconds per case solved serially, in `jobs` local processes and on a `jobs`-worker
     LocalCluster (first batch on fresh workers = cold, second = warm), the Dask overhead per
-    case against local processes, the cluster start-up, and the bytes shipped per case."""
+    case against local processes, the cluster start-up, and the bytes shipped per case.
+    mesh_size_mm: of the grasp decks whose payload is measured; 10 mm is the coarsest at which
+    every hand's thin distal phalanx keeps an interior node (12 mm fails for the p5 hand)."""
     from dask.distributed import Client, LocalCluster
 
     out = {"scale_cases": cases, "scale_jobs": jobs, "scale_case_deck": "ogden cube, 48 tets"}
