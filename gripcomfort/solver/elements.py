@@ -991,16 +991,15 @@ def shell_forces_kernel(shell_nodes, shell_frame, shell_inv_dm, shell_area, shel
         g00 = eh00 + 0.5 * (h00 * h00 + h10 * h10 + h20 * h20)
         g11 = eh11 + 0.5 * (h01 * h01 + h11 * h11 + h21 * h21)
         g01 = 0.5 * (eh01 + eh10 + h00 * h01 + h10 * h11 + h20 * h21)
-        # closed-form 2x2 eigen-decomposition
+        # closed-form 2x2 eigen-decomposition: principal direction na = (cos th, sin th) with
+        # (cos 2th, sin 2th) = (half, g01) / rad (no trigonometric calls)
         mean = 0.5 * (g00 + g11)
         half = 0.5 * (g00 - g11)
         rad = math.sqrt(half * half + g01 * g01)
         ea, eb = mean + rad, mean - rad
+        c2t, s2t = 1.0, 0.0
         if rad > 0.0:
-            th = 0.5 * math.atan2(g01, half)
-            ca, sa = math.cos(th), math.sin(th)
-        else:
-            ca, sa = 1.0, 0.0
+            c2t, s2t = half / rad, g01 / rad
         sA = math.sqrt(max(1.0 + 2.0 * ea, 1e-24))
         sB = math.sqrt(max(1.0 + 2.0 * eb, 1e-24))
         gA = 2.0 * ea / (1.0 + sA)
@@ -1011,10 +1010,11 @@ def shell_forces_kernel(shell_nodes, shell_frame, shell_inv_dm, shell_area, shel
         energy += shell_area[e] * shell_thick[e] * (0.5 * G2 * (gA * gA + gB * gB)
                                                     + 0.5 * lam * tr * tr)
         qa, qb = sigA / sA, sigB / sB
-        # S = qa na na^T + qb nb nb^T, na = (ca, sa), nb = (-sa, ca)
-        s00 = qa * ca * ca + qb * sa * sa
-        s11 = qa * sa * sa + qb * ca * ca
-        s01 = (qa - qb) * ca * sa
+        # S = qa na na^T + qb nb nb^T, nb = (-sin th, cos th)
+        qm, qd = 0.5 * (qa + qb), 0.5 * (qa - qb)
+        s00 = qm + qd * c2t
+        s11 = qm - qd * c2t
+        s01 = qd * s2t
         p00 = f00 * s00 + f01 * s01
         p01 = f00 * s01 + f01 * s11
         p10 = f10 * s00 + f11 * s01
