@@ -115,21 +115,25 @@ def segment_stiffness_solid(node_x, tris, tet_nodes, tet_bulk, stfac=1.0):
     vol = np.abs(np.einsum("ij,ij->i", np.cross(x[tets[:, 1]] - x[tets[:, 0]],
                                                 x[tets[:, 2]] - x[tets[:, 0]]),
                            x[tets[:, 3]] - x[tets[:, 0]])) / 6.0
-    owner = {}
-    for f in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
-        keys = np.sort(tets[:, f], axis=1)
-        for e, key in enumerate(map(tuple, keys)):
-            owner[key] = e
     tris = np.asarray(tris, np.int64)
-    k = np.empty(len(tris))
+    # match each segment to a tet face by its sorted node triple, as one integer key
+    faces = np.sort(tets[:, [(0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)]], axis=2).reshape(-1, 3)
+    n = int(max(faces.max(initial=0), tris.max(initial=0))) + 1
+    if n ** 3 >= 2 ** 63:
+        raise ValueError(f"segment_stiffness_solid: {n} nodes, too many for int64 face keys")
+    key = faces @ np.array([n * n, n, 1])
+    order = np.argsort(key, kind="stable")
+    want = np.sort(tris, axis=1) @ np.array([n * n, n, 1])
+    at = np.searchsorted(key, want, sorter=order)
+    found = at < len(key)
+    found[found] = key[order[at[found]]] == want[found]
+    if not found.all():
+        i = int(np.argmin(found))
+        raise ValueError(f"main segment {i} (nodes {tris[i].tolist()}) bounds no tetrahedron")
+    e = order[at] // 4
     area = 0.5 * np.linalg.norm(np.cross(x[tris[:, 1]] - x[tris[:, 0]],
                                          x[tris[:, 2]] - x[tris[:, 0]]), axis=1)
-    for i, t in enumerate(np.sort(tris, axis=1)):
-        e = owner.get(tuple(t))
-        if e is None:
-            raise ValueError(f"main segment {i} (nodes {tris[i].tolist()}) bounds no tetrahedron")
-        k[i] = 0.5 * stfac * bulk[e] * area[i] ** 2 / vol[e]
-    return k
+    return 0.5 * stfac * bulk[e] * area ** 2 / vol[e]
 
 
 def node_stiffness_from_segments(tris, seg_k, n_nodes):
