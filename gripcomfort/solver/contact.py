@@ -104,6 +104,25 @@ def tributary_area(node_x, tris, n_nodes=None):
     return area
 
 
+def segment_tets(tris, tet_nodes):
+    """Index of the tetrahedron (of ``tet_nodes`` (ne, 4)) each triangle of ``tris`` (nt, 3) is
+    a face of, -1 where none is; matched by the sorted node triples as integer keys."""
+    tets = np.asarray(tet_nodes, np.int64).reshape(-1, 4)
+    tris = np.asarray(tris, np.int64).reshape(-1, 3)
+    faces = np.sort(tets[:, [(0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)]], axis=2).reshape(-1, 3)
+    n = int(max(faces.max(initial=0), tris.max(initial=0))) + 1
+    if n ** 3 >= 2 ** 63:
+        raise ValueError(f"segment_tets: {n} nodes, too many for int64 face keys")
+    weights = np.array([n * n, n, 1])
+    key = faces @ weights
+    order = np.argsort(key, kind="stable")
+    want = np.sort(tris, axis=1) @ weights
+    at = np.searchsorted(key, want, sorter=order)
+    found = at < len(key)
+    found[found] = key[order[at[found]]] == want[found]
+    return np.where(found, order[np.minimum(at, len(key) - 1)] // 4, -1)
+
+
 def segment_stiffness_solid(node_x, tris, tet_nodes, tet_bulk, stfac=1.0):
     """Radioss penalty stiffness of main segments on solids, k = 1/2 Stfac B A^2 / V (kN/mm).
 
@@ -111,29 +130,18 @@ def segment_stiffness_solid(node_x, tris, tet_nodes, tet_bulk, stfac=1.0):
     (GPa, scalar or per tet). A face that bounds no tetrahedron raises ValueError."""
     x = np.asarray(node_x, np.float64)
     tets = np.asarray(tet_nodes, np.int64)
-    bulk = np.broadcast_to(np.asarray(tet_bulk, np.float64), (len(tets),))
-    vol = np.abs(np.einsum("ij,ij->i", np.cross(x[tets[:, 1]] - x[tets[:, 0]],
-                                                x[tets[:, 2]] - x[tets[:, 0]]),
-                           x[tets[:, 3]] - x[tets[:, 0]])) / 6.0
     tris = np.asarray(tris, np.int64)
-    # match each segment to a tet face by its sorted node triple, as one integer key
-    faces = np.sort(tets[:, [(0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)]], axis=2).reshape(-1, 3)
-    n = int(max(faces.max(initial=0), tris.max(initial=0))) + 1
-    if n ** 3 >= 2 ** 63:
-        raise ValueError(f"segment_stiffness_solid: {n} nodes, too many for int64 face keys")
-    key = faces @ np.array([n * n, n, 1])
-    order = np.argsort(key, kind="stable")
-    want = np.sort(tris, axis=1) @ np.array([n * n, n, 1])
-    at = np.searchsorted(key, want, sorter=order)
-    found = at < len(key)
-    found[found] = key[order[at[found]]] == want[found]
-    if not found.all():
-        i = int(np.argmin(found))
+    e = segment_tets(tris, tets)
+    if (e < 0).any():
+        i = int(np.argmax(e < 0))
         raise ValueError(f"main segment {i} (nodes {tris[i].tolist()}) bounds no tetrahedron")
-    e = order[at] // 4
+    t = tets[e]
+    vol = np.abs(np.einsum("ij,ij->i", np.cross(x[t[:, 1]] - x[t[:, 0]], x[t[:, 2]] - x[t[:, 0]]),
+                           x[t[:, 3]] - x[t[:, 0]])) / 6.0
+    bulk = np.broadcast_to(np.asarray(tet_bulk, np.float64), (len(tets),))[e]
     area = 0.5 * np.linalg.norm(np.cross(x[tris[:, 1]] - x[tris[:, 0]],
                                          x[tris[:, 2]] - x[tris[:, 0]]), axis=1)
-    return 0.5 * stfac * bulk[e] * area ** 2 / vol[e]
+    return 0.5 * stfac * bulk * area ** 2 / vol
 
 
 def node_stiffness_from_segments(tris, seg_k, n_nodes):

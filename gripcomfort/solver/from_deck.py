@@ -548,20 +548,15 @@ def _solid_stiffness(x0, tris, tets, bulk, stfac):
 
 
 def _solid_stiffness_raw(x0, tris, tets, bulk, stfac):
-    from .contact import segment_stiffness_solid
+    from .contact import segment_stiffness_solid, segment_tets
 
-    try:
-        return segment_stiffness_solid(x0, tris, tets, bulk, stfac)
-    except ValueError:
-        faces = {tuple(f) for k in range(4)
-                 for f in np.sort(np.delete(tets, k, axis=1), axis=1).tolist()}
-        on = np.array([tuple(f) in faces for f in np.sort(tris, axis=1).tolist()], bool)
-        if on.sum() < 0.5 * len(tris):
-            raise
-        k = np.empty(len(tris))
-        k[on] = segment_stiffness_solid(x0, tris[on], tets, bulk, stfac)
-        k[~on] = np.median(k[on])
-        return k
+    on = segment_tets(tris, tets) >= 0
+    if on.all() or on.sum() < 0.5 * len(tris):
+        return segment_stiffness_solid(x0, tris, tets, bulk, stfac)   # raises if not all on
+    k = np.empty(len(tris))
+    k[on] = segment_stiffness_solid(x0, tris[on], tets, bulk, stfac)
+    k[~on] = np.median(k[on])
+    return k
 
 
 def _secondary_stiffness(d, b, x0, sec, tets, bulk, stfac, card, node_stiffness_from_segments):
