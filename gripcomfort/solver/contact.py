@@ -120,7 +120,9 @@ def segment_tets(tris, tet_nodes):
     at = np.searchsorted(key, want, sorter=order)
     found = at < len(key)
     found[found] = key[order[at[found]]] == want[found]
-    return np.where(found, order[np.minimum(at, len(key) - 1)] // 4, -1)
+    e = np.full(len(tris), -1)
+    e[found] = order[at[found]] // 4
+    return e
 
 
 def segment_stiffness_solid(node_x, tris, tet_nodes, tet_bulk, stfac=1.0):

@@ -5,7 +5,7 @@ import pytest
 
 from gripcomfort.solver.contact import (ContactBuilder, contact_forces_arrays, contact_pressure,
                                         contact_stable_dt, segment_stiffness_solid,
-                                        tributary_area)
+                                        segment_tets, tributary_area)
 
 
 def _plane(n=6, size=10.0):
@@ -313,3 +313,16 @@ def test_barycentric_helper():
     assert ok and v == pytest.approx(0.2, abs=1e-14) and u == pytest.approx(0.7, abs=1e-14)
     ok, v, u = _barycentric(e1, 3.0 * e1, d)
     assert not ok and (v, u) == (0.0, 0.0)
+
+
+def test_segment_tets_finds_the_tet_under_each_face():
+    """Two tets sharing face (1, 2, 3): a face in any node order is found under its own tet;
+    the shared face under one of the two; a triangle that is no tet's face gives -1."""
+    tets = np.array([[0, 1, 2, 3], [4, 3, 2, 1]])
+    tris = [[2, 0, 1], [3, 4, 1], [1, 3, 2], [0, 4, 1], [3, 0, 2]]
+    e = segment_tets(tris, tets)
+    assert e[[0, 1, 4]].tolist() == [0, 1, 0]
+    assert e[2] in (0, 1)
+    assert e[3] == -1
+    assert segment_tets(np.zeros((0, 3), int), tets).shape == (0,)
+    assert segment_tets(tris[:1], np.zeros((0, 4), int)).tolist() == [-1]
