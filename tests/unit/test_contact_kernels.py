@@ -326,3 +326,24 @@ def test_segment_tets_finds_the_tet_under_each_face():
     assert e[3] == -1
     assert segment_tets(np.zeros((0, 3), int), tets).shape == (0,)
     assert segment_tets(tris[:1], np.zeros((0, 4), int)).tolist() == [-1]
+
+
+def test_deck_segments_off_the_solid_take_the_median():
+    """A surface of a box's boundary faces plus two triangles on no tet (where the pre-grasp
+    posture dropped crushed elements): those two take the median stiffness of the others, the
+    others keep their own; a surface mostly off the solid is an error."""
+    from gripcomfort.solver.blocks import box_tets
+    from gripcomfort.solver.from_deck import _solid_stiffness_raw
+
+    x, tets = box_tets((2, 2, 2))
+    faces = np.sort(tets[:, [(0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)]], axis=2).reshape(-1, 3)
+    keys, count = np.unique(faces, axis=0, return_counts=True)
+    boundary = keys[count == 1]
+    loose = np.array([[0, 13, 26], [1, 14, 25]])          # through the box: no tet's face
+    tris = np.concatenate([boundary, loose])
+    k = _solid_stiffness_raw(x, tris, tets, 0.5, 1.0)
+    own = segment_stiffness_solid(x, boundary, tets, 0.5, 1.0)
+    assert k[:len(boundary)] == pytest.approx(own, rel=1e-15)
+    assert k[len(boundary):] == pytest.approx([np.median(own)] * 2)
+    with pytest.raises(ValueError, match="bounds no tetrahedron"):
+        _solid_stiffness_raw(x, np.concatenate([boundary[:1], loose]), tets, 0.5, 1.0)
