@@ -586,6 +586,11 @@ def _grasp_fire():
 # five times in vain); with 8,000 they converge in 7,300 steps in all.
 INCREMENTS = 4
 INCREMENT_BUDGET = 8000
+# An increment frozen this long without converging is halved at once (integrate.Stall): in the
+# 5 mm matrix three increments froze and each used up the 8,000 steps (19,000 of the matrix's
+# 280,530 steps; D40-p50-M1-middle 19,270 in all); in 30 stored matrices' histories every
+# increment so frozen for 1,000 steps went on to fail.
+STALL_STEPS = 1000
 
 
 def solve_deck(path, out_dir, dynamic=False, increments=INCREMENTS, tol=1e-3, ke_tol=1e-4,
@@ -614,7 +619,8 @@ def solve_deck(path, out_dir, dynamic=False, increments=INCREMENTS, tol=1e-3, ke
         run = integrate.solve_static(model, increments=increments, tol=tol, ke_tol=ke_tol,
                                      max_steps=max_steps, progress=progress, remass_every=100,
                                      fire=_grasp_fire(), adaptive=True,
-                                     max_steps_increment=INCREMENT_BUDGET)
+                                     max_steps_increment=INCREMENT_BUDGET,
+                                     stall_steps=STALL_STEPS)
     run.wall_s = time.perf_counter() - t0
     materials = [m.name for m in builder.materials]
     paths = output.write_results(out_dir, model, run, mode="dynamic" if dynamic else "static",

@@ -541,10 +541,36 @@ class FireParams:
     dt_min: float = 0.02
 
 
+class Stall:
+    """Detects an increment that has stopped moving without converging: kinetic energy below
+    `STALL_KE` x ke_tol while the residual stays above tol and improves by less than a factor
+    `STALL_GAIN` for `steps` steps. Seen in 5 mm grasps: a skin self-contact pair cycling
+    between two states, the residual 3.2e-3 / 3.2e-2 at ke/ie 1e-10 for 7,000 steps until the
+    increment's step budget ran out (then the increment was halved and converged)."""
+
+    STALL_KE = 1e-3
+    STALL_GAIN = 0.9
+
+    def __init__(self, steps, tol, ke_tol):
+        self.steps, self.tol, self.ke = steps, tol, self.STALL_KE * ke_tol
+        self.best, self.since = math.inf, 0
+
+    def stalled(self, at, res, ratio):
+        """True when the increment (at step `at` of it, residual `res`, ke/ie `ratio`) has been
+        frozen and unconverged for `steps` steps."""
+        if not (self.steps and ratio < self.ke and res >= self.tol):
+            self.best, self.since = math.inf, at
+            return False
+        if res < self.STALL_GAIN * self.best:
+            self.best, self.since = res, at
+            return False
+        return at - self.since >= self.steps
+
+
 def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
                  max_steps_increment=None, state=None, fire=None, end_time=None,
                  check_every=10, history_every=50, progress=None, remass_every=0,
-                 adaptive=False, max_cuts=5):
+                 adaptive=False, max_cuts=5, stall_steps=0):
     """Quasi-static driver: follow the load functions to `end_time` (default /RUN time) in
     `increments` equal load increments and relax each to equilibrium with FIRE on all
     generalised DOFs (free node DOFs and skeleton q).
@@ -567,6 +593,8 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
         and `ke_tol`: only the path between them changes, so few large increments can be asked
         for and cut only where the load needs it. RunResult.increments counts the converged
         ones.
+    stall_steps : > 0: an increment frozen without converging for this many steps (`Stall`)
+        fails at once ("stalled") instead of using up its step budget.
     """
     t_start = time.perf_counter()
     fire = fire or FireParams()
@@ -655,6 +683,7 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
         n_pos = 0
         inc_steps = 0
         ok = False
+        stall = Stall(stall_steps, tol, ke_tol)
         while True:
             # convergence test on the current forces
             if rescale and inc_steps and inc_steps % remass_every == 0:
@@ -673,6 +702,11 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
                         failure = (f"inverted element: {state.inverted} element(s) with "
                                    f"det F <= 0 at equilibrium of increment {k}")
                     ok = failure is None
+                    break
+                if stall.stalled(inc_steps, res, ratio):
+                    failure = (f"stalled in increment {k}/{increments} (t = {t:.4g} ms): "
+                               f"residual {res:.3g} (tol {tol:g}) at ke/ie {ratio:.3g} for "
+                               f"{stall_steps} steps")
                     break
             if inc_steps >= max_inc or steps >= max_steps:
                 failure = (f"no convergence in increment {k}/{increments} (t = {t:.4g} ms) "
