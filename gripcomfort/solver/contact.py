@@ -125,15 +125,16 @@ def segment_tets(tris, tet_nodes):
     return e
 
 
-def segment_stiffness_solid(node_x, tris, tet_nodes, tet_bulk, stfac=1.0):
+def segment_stiffness_solid(node_x, tris, tet_nodes, tet_bulk, stfac=1.0, seg_tets=None):
     """Radioss penalty stiffness of main segments on solids, k = 1/2 Stfac B A^2 / V (kN/mm).
 
     ``tris`` (nt, 3) faces of the tetrahedra ``tet_nodes`` (ne, 4); ``tet_bulk`` bulk modulus
-    (GPa, scalar or per tet). A face that bounds no tetrahedron raises ValueError."""
+    (GPa, scalar or per tet); ``seg_tets`` the tet of each face (`segment_tets`) if known. A
+    face that bounds no tetrahedron raises ValueError."""
     x = np.asarray(node_x, np.float64)
     tets = np.asarray(tet_nodes, np.int64)
     tris = np.asarray(tris, np.int64)
-    e = segment_tets(tris, tets)
+    e = segment_tets(tris, tets) if seg_tets is None else np.asarray(seg_tets, np.int64)
     if (e < 0).any():
         i = int(np.argmax(e < 0))
         raise ValueError(f"main segment {i} (nodes {tris[i].tolist()}) bounds no tetrahedron")
@@ -772,23 +773,28 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
             bw[0] = 1.0 - u - v
             bw[1] = v
             bw[2] = u
-        if best < 0 and tri_out[i] >= 0:
+        if tri_out[i] >= 0 and best != tri_out[i]:
+            # carried past the edge of the face it was on, if that is shallower than any face
+            # it projects into now (a node at a crease edge must not jump to a deeper face)
+            keep = (bn[0], bn[1], bn[2], bw[0], bw[1], bw[2])
             pe = _past_edge(node_x, tris, tri_start, tri_index, tri_out[i], s, gap, depth, bn,
                             bw, e1, e2, d)
-            if pe > 0.0:
-                best = tri_out[i]
-                best_pen = pe
-                if self_contact:     # the face it slid off sets the weight
-                    if not have_nn:
-                        _node_normal(node_x, tris, tri_start, tri_index, s, nn)
-                    m0, m1, m2 = _tri_normal(node_x, tris[best, 0], tris[best, 1], tris[best, 2])
-                    length = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
-                    best_w = 0.0
-                    if length > 0.0:
-                        nrm[0], nrm[1], nrm[2] = m0 / length, m1 / length, m2 / length
-                        best_w = _facing(nn, nrm)
-                    if best_w <= 0.0:
-                        best = -1
+            wpe = 1.0
+            if pe > 0.0 and pe < best_pen and self_contact:   # the face it slid off: weight
+                if not have_nn:
+                    _node_normal(node_x, tris, tri_start, tri_index, s, nn)
+                    have_nn = True
+                t = tri_out[i]
+                m0, m1, m2 = _tri_normal(node_x, tris[t, 0], tris[t, 1], tris[t, 2])
+                length = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+                wpe = 0.0
+                if length > 0.0:
+                    nrm[0], nrm[1], nrm[2] = m0 / length, m1 / length, m2 / length
+                    wpe = _facing(nn, nrm)
+            if pe > 0.0 and pe < best_pen and wpe > 0.0:
+                best, best_pen, best_w = tri_out[i], pe, wpe
+            else:
+                bn[0], bn[1], bn[2], bw[0], bw[1], bw[2] = keep
         if best >= 0:
             # variable gap: the first penetration seen is the node's offset, which shrinks
             # as the node moves out (0 and no offset for a constant gap)

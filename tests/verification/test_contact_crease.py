@@ -38,11 +38,12 @@ def _valley():
     return P, tris
 
 
-def _forces(points, P=None):
-    """Force on the node moved through `points` over the valley's triangles (corners `P`, the
+def _forces(points, P=None, tris=None):
+    """Force on the node moved through `points` over triangles `tris` with corners `P` (the
     valley's by default), one contact state along the way."""
-    P0, tris = _valley()
+    P0, tris0 = _valley()
     P = P0 if P is None else P
+    tris = tris0 if tris is None else tris
     points = np.asarray(points, float)
     x = np.vstack([P, points[:1]])
     cb = ContactBuilder()
@@ -103,3 +104,41 @@ def test_a_node_past_a_convex_edge_meets_nothing():
     outside = (path >= 0.0) & (points[:, 2] > -path * math.tan(A))
     assert not F[outside].any(), F[outside]
     assert outside.sum() > 40
+
+
+H = 0.5      # height of the step up to face C
+
+
+def _step():
+    """Face A, z = 0 for x < 0, and face C, z = H for x > 0 (a separate sheet, no shared
+    edge), both facing +z."""
+    P = np.array([[-L, -W, 0.0], [0.0, -W, 0.0], [0.0, W, 0.0], [-L, W, 0.0],
+                  [0.0, -W, H], [L, -W, H], [L, W, H], [0.0, W, H]])
+    tris = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]])
+    return P, tris
+
+
+def test_a_node_off_a_faces_edge_keeps_it_while_a_deeper_face_claims_it():
+    """Problem: the node slides at depth d = 0.2 mm under face A, along (x0, 0, -d) from
+    x0 = -0.2 to 0.9 mm, past A's edge (x = 0), where it comes under face C, which it lies
+    H + d = 0.7 mm behind (as a skin node in a crease has another part of the skin behind it).
+    Exact answer of a contact that keeps the node on the surface it came from while that is
+    the nearer: F = k d (0, 0, 1) under A; past the edge F = k (c - x) = k (-x0, 0, d) toward
+    the edge point c = (0, 0, 0) while |c - x| = sqrt(x0^2 + d^2) < H + d, i.e. up to
+    x0 = sqrt((H + d)^2 - d^2) = 0.671 mm; beyond, F = k (H + d) (0, 0, 1). |F| is continuous.
+    Taking the shallowest face the node projects into jumps from k d to k (H + d) at the edge,
+    3.5 times the force, and a relaxation with such a node froze (README, "Torque
+    magnitude")."""
+    P, tris = _step()
+    path = np.arange(-0.2, 0.9, 0.005)
+    points = np.column_stack([path, np.zeros_like(path), np.full_like(path, -D)])
+    F = _forces(points, P, tris)
+    switch = math.sqrt((H + D) ** 2 - D ** 2)
+    exact = np.array([K * D * np.array([0.0, 0.0, 1.0]) if x0 <= 0.0 else
+                      K * np.array([-x0, 0.0, D]) if x0 < switch else
+                      K * (H + D) * np.array([0.0, 0.0, 1.0]) for x0 in path])
+    far = np.abs(path - switch) > 0.005        # the switch itself: either side is exact
+    # the barycentric tolerance lets A act ~4 um past its edge (force error <= k x0 there)
+    assert np.abs(F - exact)[far].max() < K * 0.01
+    mag = np.linalg.norm(F, axis=1)
+    assert np.abs(np.diff(mag)).max() <= 2.0 * K * 0.005
