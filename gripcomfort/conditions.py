@@ -54,7 +54,7 @@ PARAMETERS = {
     # CM moment from palmar (T_y) toward ulnar (T_z) for > 0 (gripcomfort.torques.thumb_cm_torques)
     "thumb_swing_deg": 0.0,
     # Solves more of a case whose thumb ended off its position, its swing turned toward it
-    # (gripcomfort.pipeline.tune_thumbs: the paper adjusted the thumb CM torques, §2.3.1); 0: none
+    # (gripcomfort.pipeline.ThumbTuner: the paper adjusted the thumb CM torques, §2.3.1); 0: none
     "thumb_tries": 0,
     # Solves more of a case whose thumb ended at its position with its tip touching nothing, its
     # CM moment weaker (gripcomfort.pipeline.next_scale); 0: none

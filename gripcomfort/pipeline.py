@@ -18,7 +18,7 @@ reason and the others go on.
 import json
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -129,6 +129,7 @@ class Renderer:
     def __init__(self, out_dir, progress=None):
         self.out_dir, self.progress = Path(out_dir), progress
         self.hands, self.weights, self.poses = {}, {}, {}
+        self.meshes = set()   # hand mesh includes written: a name is one posture's mesh
 
     def _say(self, msg):
         if self.progress:
@@ -229,7 +230,9 @@ class Renderer:
                             starter=Path(directory) / files.starter.name,
                             engine=Path(directory) / files.engine.name)
         render(case.deck, files.directory, cond.case_id,
-               mesh_include=f"../../meshes/{case.mesh_name}", shared_mesh=case.mesh)
+               mesh_include=f"../../meshes/{case.mesh_name}", shared_mesh=case.mesh,
+               write_mesh=case.mesh_name not in self.meshes)
+        self.meshes.add(case.mesh_name)
         return files
 
     def _posed(self, cond, hand, cylinder):
@@ -421,8 +424,12 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
     scheduler : address of a Dask distributed scheduler ("tcp://host:8786"), or a
         `dask.distributed.Client`; cases then run on its workers.
     tuning : {case id: (thumb swing offset deg, thumb CM moment factor)} to render the cases
-        with; default: with `thumb_tries` those `out_dir`'s rows kept (see tune_thumbs), else
+        with; default: with `thumb_tries` those `out_dir`'s rows kept (see ThumbTuner), else
         none.
+
+    A case is sent to the solvers as soon as its deck is written, and a case's next thumb try
+    as soon as its last solve is back, so the cores do not wait for the rendering nor for the
+    slowest case of a batch.
     """
     out_dir = Path(out_dir)
     conds = matrix.conditions(case_ids)
@@ -434,34 +441,38 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
         tuning = ({c.case_id: _kept_tuning(out_dir, c) for c in conds} if tries or tip_tries
                   else {})
     tuned = {c.case_id: tuple(map(float, tuning.get(c.case_id, UNTUNED))) for c in conds}
-    cases = [(c, renderer.render(with_tuning(c, tuned[c.case_id]))) for c in conds]
-    rows, todo, busy = {}, [], []
-    for cond, files in cases:
-        done = _finished_row(files)
-        if done is not None:
-            rows[cond.case_id] = done
-        elif claim(files):
-            todo.append((cond, files))
-        else:
-            busy.append((cond, files))
-    progress(f"{len(cases)} cases: {len(rows)} already solved, {len(todo)} to solve"
-             + (f", {len(busy)} being solved by another run" if busy else ""))
-    try:
-        for k, (files, result) in enumerate(solve_all(todo, jobs, scheduler, dynamic), 1):
-            if tuned[files.case_id] != UNTUNED:
-                offset, scale = tuned[files.case_id]
-                result["row"].update(thumb_swing_tuned_deg=offset, thumb_cm_scale_tuned=scale)
-            row = land(files, result)
-            release(files)
-            _report(progress, k, len(todo), row)
-            rows[row["case"]] = row
-        if tries or tip_tries:
-            tune_thumbs(renderer, [ct for ct in cases if ct not in busy], rows, tries,
-                        lambda todo: solve_all(todo, jobs, scheduler, dynamic), progress,
-                        tip_tries)
-    finally:
-        for _, files in todo:
-            release(files)
+    cases, rows, todo, busy, solved = [], {}, [], [], []
+
+    def landed(files, result):
+        if tuned[files.case_id] != UNTUNED:
+            offset, scale = tuned[files.case_id]
+            result["row"].update(thumb_swing_tuned_deg=offset, thumb_cm_scale_tuned=scale)
+        row = land(files, result)
+        release(files)
+        rows[row["case"]] = row
+        solved.append(row["case"])
+        _report(progress, len(solved), len(todo), row)
+
+    with Solves(jobs, scheduler, dynamic) as solves:
+        try:
+            for cond in conds:
+                files = renderer.render(with_tuning(cond, tuned[cond.case_id]))
+                cases.append((cond, files))
+                done = _finished_row(files)
+                if done is not None:
+                    rows[cond.case_id] = done
+                elif claim(files):
+                    todo.append((cond, files))
+                    solves.submit(cond, files)
+                else:
+                    busy.append((cond, files))
+            progress(f"{len(cases)} cases: {len(rows)} already solved, {len(todo)} to solve"
+                     + (f", {len(busy)} being solved by another run" if busy else ""))
+            ThumbTuner(renderer, [ct for ct in cases if ct not in busy], rows, tries, tip_tries,
+                       progress).run(solves, landed)
+        finally:
+            for _, files in todo:
+                release(files)
     for cond, files in busy:   # another run may have finished them meanwhile
         rows[cond.case_id] = _finished_row(files) or {
             **cond.keys(), "converged": False, "failure": "being solved by another run"}
@@ -626,66 +637,83 @@ def _needs_tuning(row, tries, tip_tries):
     return None
 
 
-def tune_thumbs(renderer, cases, rows, tries, solve, progress=print, tip_tries=0):
-    """Solve again the cases of `cases` ([(condition, CaseFiles)]) whose thumb ended off its
-    position, each at most `tries` times, or at it with its tip touching nothing, at most
-    `tip_tries` times (`rows`: case → row, updated), in rounds. `solve([(condition, files)])`
-    yields (files, result) as they finish."""
-    import shutil
+class ThumbTuner:
+    """The thumb tuning of a matrix run, case by case: a case of `cases` ([(condition,
+    CaseFiles)]) whose thumb ended off its position is solved again, at most `tries` times, or
+    at it with its tip touching nothing, at most `tip_tries` times; each try as soon as the
+    case's last solve is back. `rows` (case → row) is updated."""
 
-    by_case = {c.case_id: (c, f) for c, f in cases}
-    for round_ in range(1, tries + tip_tries + 1):
-        goal = {cid: _needs_tuning(rows.get(cid, {}), tries, tip_tries) for cid in by_case}
-        redo = [cid for cid, g in goal.items() if g]
-        if not redo:
+    def __init__(self, renderer, cases, rows, tries, tip_tries=0, progress=print):
+        self.renderer, self.rows, self.progress = renderer, rows, progress
+        self.tries, self.tip_tries = tries, tip_tries
+        self.by_case = {c.case_id: (c, f) for c, f in cases}
+        self.trying = {}          # case id → (goal, (ψ offset, factor), tries so far)
+
+    def run(self, solves, landed=None):
+        """Start the tries the rows ask for, then take every result `solves` (a `Solves`)
+        yields: a try's is kept or not, any other goes to `landed(files, result)`; after
+        each, that case's next try."""
+        for cid in list(self.rows):
+            self.start(solves, cid)
+        for files, result in solves.completed():
+            if files.case_id in self.trying:
+                self.finish(files, result)
+            elif landed is not None:
+                landed(files, result)
+            self.start(solves, files.case_id)
+
+    def start(self, solves, cid):
+        """Submit `cid`'s next try if its row asks for one not tried yet."""
+        goal = (_needs_tuning(self.rows.get(cid, {}), self.tries, self.tip_tries)
+                if cid in self.by_case and cid not in self.trying else None)
+        if not goal:
             return
-        todo, history, trial = [], {}, {}
-        for cid in redo:
-            cond, files = by_case[cid]
-            path = files.directory / TUNING_FILE
-            past = [_padded_try(p)
-                    for p in (json.loads(path.read_text()) if path.is_file() else [])]
-            offset, scale = row_tuning(rows[cid])
-            past = [p for p in past if (p[0], p[2]) != (offset, scale)]
-            history[cid] = past + [_try_of(offset, scale, rows[cid])]
-            trial[cid] = next_try(history[cid])
-            if _tried(trial[cid], history[cid]):
-                continue          # tried already (at the bound): nothing new to learn there
-            tried = with_tuning(cond, trial[cid])
-            todo.append((tried, renderer.render(tried, files.directory.with_name(f"{cid}.try"))))
-        if not todo:
-            return
-        tips = sum(goal[f.case_id] == "tip" for _, f in todo)
-        progress(f"thumb tuning, round {round_} of at most {tries + tip_tries}: "
-                 f"{len(todo) - tips} cases off their thumb position"
-                 + (f", {tips} with its tip touching nothing" if tip_tries else ""))
-        for k, (try_files, result) in enumerate(solve(todo), 1):
-            cid = try_files.case_id
-            (offset, scale), files = trial[cid], by_case[cid][1]
-            new, old = result["row"], rows[cid]
-            n = int(old.get("thumb_tries") or 0) + 1
-            count = {"thumb_tries": n}
-            if tip_tries:
-                count["thumb_tip_tries"] = (int(old.get("thumb_tip_tries") or 0)
-                                            + (goal[cid] == "tip"))
-            placed = bool(new.get("converged")) and new.get("thumb_u") is not None
-            if placed:
-                history[cid].append(_try_of(offset, scale, new))
-            if placed and _rank(new) < _rank(old):
-                for f in (try_files.starter, try_files.engine):   # the deck solved is the case's
-                    shutil.copyfile(f, files.directory / f.name)
-                new.update(thumb_swing_tuned_deg=offset, thumb_cm_scale_tuned=scale, **count)
-                rows[cid], verdict = land(files, result), "kept"
-            else:
-                rows[cid], verdict = dict(old, **count), "the earlier kept"
-                write_json(files.row, rows[cid])
-            write_json(files.directory / TUNING_FILE, history[cid])
-            shutil.rmtree(try_files.directory, ignore_errors=True)
-            where = (f"thumb at {new['thumb_position_found']} (u {new['thumb_u']:.2f}), tip "
-                     f"{'free' if _tip_free(new) else 'on'}" if placed
-                     else f"FAILED ({new.get('failure')})")
-            progress(f"[{k}/{len(todo)}] {cid}: swing {offset:+.0f} deg, CM moment x{scale:g}, "
-                     f"{where}; {verdict}")
+        cond, files = self.by_case[cid]
+        path = files.directory / TUNING_FILE
+        past = [_padded_try(p) for p in (json.loads(path.read_text()) if path.is_file() else [])]
+        offset, scale = row_tuning(self.rows[cid])
+        past = [p for p in past if (p[0], p[2]) != (offset, scale)]
+        history = past + [_try_of(offset, scale, self.rows[cid])]
+        trial = next_try(history)
+        if _tried(trial, history):
+            return                # tried already (at the bound): nothing new to learn there
+        tried = with_tuning(cond, trial)
+        try_files = self.renderer.render(tried, files.directory.with_name(f"{cid}.try"))
+        self.trying[cid] = (goal, trial, history)
+        solves.submit(tried, try_files)
+
+    def finish(self, try_files, result):
+        """Keep a try's result if it is better than the case's row (its deck becomes the
+        case's), record the try in the case's thumb_tuning.json."""
+        import shutil
+
+        cid = try_files.case_id
+        goal, (offset, scale), history = self.trying.pop(cid)
+        files = self.by_case[cid][1]
+        new, old = result["row"], self.rows[cid]
+        n = int(old.get("thumb_tries") or 0) + 1
+        count = {"thumb_tries": n}
+        if self.tip_tries:
+            count["thumb_tip_tries"] = int(old.get("thumb_tip_tries") or 0) + (goal == "tip")
+        placed = bool(new.get("converged")) and new.get("thumb_u") is not None
+        if placed:
+            history.append(_try_of(offset, scale, new))
+        if placed and _rank(new) < _rank(old):
+            for f in (try_files.starter, try_files.engine):   # the deck solved is the case's
+                shutil.copyfile(f, files.directory / f.name)
+            new.update(thumb_swing_tuned_deg=offset, thumb_cm_scale_tuned=scale, **count)
+            self.rows[cid], verdict = land(files, result), "kept"
+        else:
+            self.rows[cid], verdict = dict(old, **count), "the earlier kept"
+            write_json(files.row, self.rows[cid])
+        write_json(files.directory / TUNING_FILE, history)
+        shutil.rmtree(try_files.directory, ignore_errors=True)
+        where = (f"thumb at {new['thumb_position_found']} (u {new['thumb_u']:.2f}), tip "
+                 f"{'free' if _tip_free(new) else 'on'}" if placed
+                 else f"FAILED ({new.get('failure')})")
+        why = "tip touching nothing" if goal == "tip" else "thumb off its position"
+        self.progress(f"thumb try {n} of {cid} ({why}): swing {offset:+.0f} deg, CM moment "
+                      f"x{scale:g}, {where}; {verdict}")
 
 
 def write_dataset(rows, out_dir, progress=print):
@@ -731,29 +759,68 @@ def _in_dataset_order(rows, path):
     return sorted(rows, key=lambda r: (order.get(r["case"], len(order)), r["case"]))
 
 
-def solve_all(todo, jobs, scheduler, dynamic):
-    """Yield (files, result) as cases finish, solved here, in local processes or on Dask."""
-    payloads = [(files, case_payload(cond, files, dynamic)) for cond, files in todo]
-    if scheduler is not None:
-        from dask.distributed import Client, as_completed as dask_completed
+class Solves:
+    """Cases solved as they are submitted, here (jobs 1), in `jobs` local processes or on a
+    Dask scheduler (an address or a `dask.distributed.Client`), and yielded by `completed` as
+    they finish, those submitted meanwhile too. Use as a context manager."""
 
-        client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
-        try:
-            futures = {client.submit(solve_payload, p, pure=False, key=f"case-{p['case']}"): f
-                       for f, p in payloads}
-            for fut in dask_completed(futures):
-                yield futures[fut], fut.result()
-        finally:
-            if client is not scheduler:
-                client.close()
-    elif jobs <= 1:
-        for files, p in payloads:
-            yield files, solve_payload(p)
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(solve_payload, p): f for f, p in payloads}
-            for fut in as_completed(futures):
-                yield futures[fut], fut.result()
+    def __init__(self, jobs=1, scheduler=None, dynamic=False):
+        self.jobs, self.scheduler, self.dynamic = jobs, scheduler, dynamic
+        self.pending, self.queue, self.sent = {}, [], 0
+        self.pool = self.client = None
+
+    def __enter__(self):
+        if self.scheduler is not None:
+            from dask.distributed import Client
+
+            s = self.scheduler
+            self.client = s if isinstance(s, Client) else Client(s)
+        elif self.jobs > 1:
+            self.pool = ProcessPoolExecutor(max_workers=self.jobs)
+        return self
+
+    def __exit__(self, *exc):
+        if self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+        if self.client is not None and self.client is not self.scheduler:
+            self.client.close()
+
+    def submit(self, cond, files):
+        payload = case_payload(cond, files, self.dynamic)
+        self.sent += 1
+        if self.client is not None:       # a key per solve: a case's tries must not share one
+            fut = self.client.submit(solve_payload, payload, pure=False,
+                                     key=f"case-{payload['case']}-{self.sent}")
+        elif self.pool is not None:
+            fut = self.pool.submit(solve_payload, payload)
+        else:
+            self.queue.append((files, payload))
+            return
+        self.pending[fut] = files
+
+    def completed(self):
+        """Yield (files, result) as cases finish, until none is left to solve."""
+        while self.queue or self.pending:
+            if self.queue:
+                files, payload = self.queue.pop(0)
+                yield files, solve_payload(payload)
+                continue
+            if self.client is not None:
+                from dask.distributed import wait as dask_wait
+
+                done = dask_wait(list(self.pending), return_when="FIRST_COMPLETED").done
+            else:
+                done = wait(list(self.pending), return_when=FIRST_COMPLETED).done
+            for fut in done:
+                yield self.pending.pop(fut), fut.result()
+
+
+def solve_all(todo, jobs, scheduler, dynamic):
+    """Yield (files, result) as the cases of `todo` ([(condition, CaseFiles)]) finish."""
+    with Solves(jobs, scheduler, dynamic) as solves:
+        for cond, files in todo:
+            solves.submit(cond, files)
+        yield from solves.completed()
 
 
 def _claim_path(files):

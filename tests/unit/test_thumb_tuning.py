@@ -1,4 +1,4 @@
-"""The thumb tuning of the matrix pipeline (pipeline.tune_thumbs): a case whose thumb ended off
+"""The thumb tuning of the matrix pipeline (pipeline.ThumbTuner): a case whose thumb ended off
 its position is solved again with its CM moment turned toward it or made stronger, one whose
 thumb tip touches nothing with the moment weaker, the better try kept.
 
@@ -18,8 +18,8 @@ import pytest
 from gripcomfort.conditions import Matrix
 from gripcomfort.pipeline import (SWING_MAX_DEG, SWING_PER_U_DEG, THUMB_SCALE_DOWN,
                                   THUMB_SCALE_STEP, TUNING_FILE, case_files, deck_hash, land,
-                                  _padded_try, next_scale, next_swing, next_try,
-                                  tune_thumbs)
+                                  ThumbTuner, _padded_try, next_scale, next_swing,
+                                  next_try)
 from gripcomfort.post.sanity import thumb_position
 
 U0, SLOPE = 1.9, 0.025
@@ -53,6 +53,28 @@ def fake_result(cond_thumb, files, u0=U0, slope=SLOPE, reach=0.0, converged=True
                     "thumb_ok": thumb_position(u) == cond_thumb, "deck_hash": deck_hash(files),
                     "distal_missing": "" if factor <= tip_at else "thumb"},
             "outputs": {"summary.json": json.dumps({"swing": swing}).encode()}}
+
+
+class FakeSolves:
+    """`pipeline.Solves` stand-in: what is submitted is solved by `solve(todo)`, which yields
+    (files, result) for a batch [(condition, files)], the batch of all submitted since the
+    last."""
+
+    def __init__(self, solve):
+        self.solve, self.queue = solve, []
+
+    def submit(self, cond, files):
+        self.queue.append((cond, files))
+
+    def completed(self):
+        while self.queue:
+            todo, self.queue = self.queue, []
+            yield from self.solve(todo)
+
+
+def tune_thumbs(renderer, cases, rows, tries, solve, progress=None, tip_tries=0):
+    """Tune `cases` as a matrix run does once their first solves are back."""
+    ThumbTuner(renderer, cases, rows, tries, tip_tries, lambda s: None).run(FakeSolves(solve))
 
 
 def _case(tmp_path, thumb="index", **response):
@@ -267,3 +289,42 @@ def test_a_thumb_tip_touching_nothing_is_tuned_only_within_its_own_tries(tmp_pat
     tune_thumbs(renderer, [(cond, files)], rows, 3, solve_off, progress=lambda s: None,
                 tip_tries=1)
     assert solved == [cond.case_id]
+
+
+def test_a_try_is_sent_as_soon_as_its_case_is_back_while_others_are_solved(tmp_path, monkeypatch):
+    """A run's results stream through one `Solves` (here inline, jobs 1): the first case's
+    result lands and, its thumb off its position, its try is rendered and submitted before the
+    second case's solve is run (not after a batch of all); tries go to the tuner, the cases'
+    own solves to `landed`."""
+    import gripcomfort.pipeline as pl
+
+    conds = [c for c in Matrix.load().conditions() if c.thumb == "index"][:2]
+    log = []
+
+    class Logged(FakeRenderer):
+        def render(self, cond, directory=None):
+            files = super().render(cond, directory)
+            log.append(("render", files.directory.name))
+            return files
+
+    def solve(payload):
+        name = payload["case"] + (".try" if b"36.0" in payload["starter"][1] else "")
+        log.append(("solve", name))
+        d = tmp_path / "cases" / name
+        files = pl.CaseFiles(payload["case"], d, d / payload["starter"][0],
+                             d / payload["engine"][0], d / "none.inc")
+        return fake_result("index", files)
+
+    monkeypatch.setattr(pl, "solve_payload", solve)
+    renderer, rows = Logged(tmp_path), {}
+    with pl.Solves() as solves:
+        cases = [(c, renderer.render(c)) for c in conds]
+        for c, f in cases:
+            solves.submit(c, f)
+        ThumbTuner(renderer, cases, rows, 1, progress=lambda s: None).run(
+            solves, lambda f, r: rows.__setitem__(f.case_id, land(f, r)))
+    a, b = (c.case_id for c in conds)
+    assert log == [("render", a), ("render", b), ("solve", a), ("render", a + ".try"),
+                   ("solve", b), ("render", b + ".try"), ("solve", a + ".try"),
+                   ("solve", b + ".try")]
+    assert all(rows[c]["thumb_ok"] and rows[c]["thumb_tries"] == 1 for c in (a, b))
