@@ -213,8 +213,9 @@ def environment():
     return env
 
 
-def render_text(deck, case_id, mesh_include=None, shared_mesh=None):
-    """(starter, engine, mesh) texts; mesh is None when the mesh is written inline.
+def render_text(deck, case_id, mesh_include=None, shared_mesh=None, with_mesh=True):
+    """(starter, engine, mesh) texts; mesh is None when the mesh is written inline (or not
+    asked for: `with_mesh` False).
 
     With `shared_mesh` (a Deck of nodes and elements only, e.g. one hand model) the include file
     holds that mesh and the deck's own nodes and elements stay inline in the starter.
@@ -233,7 +234,7 @@ def render_text(deck, case_id, mesh_include=None, shared_mesh=None):
     starter = env.get_template("starter.rad.j2").render(ctx)
     engine_text = env.get_template("engine.rad.j2").render(ctx)
     mesh = None
-    if mesh_include:
+    if mesh_include and with_mesh:
         mesh_deck = deck if shared_mesh is None else shared_mesh
         mesh = env.get_template("mesh.rad.j2").render(dict(ctx, deck=mesh_deck))
     return starter, engine_text, mesh
@@ -246,7 +247,7 @@ def _run_named(card, case_id):
     return Card(card.keyword, card.id, case_id, dict(card.values), list(card.items))
 
 
-def render(deck, out_dir, case_id, mesh_include=None, shared_mesh=None):
+def render(deck, out_dir, case_id, mesh_include=None, shared_mesh=None, write_mesh=True):
     """Write ``<case_id>_0000.rad``, ``<case_id>_0001.rad`` (and the mesh include) into `out_dir`.
 
     Parameters
@@ -258,19 +259,21 @@ def render(deck, out_dir, case_id, mesh_include=None, shared_mesh=None):
         None writes the mesh into the starter.
     shared_mesh : Deck of nodes and elements to write into the include instead of the deck's
         own mesh, which then stays inline (see `render_text`).
+    write_mesh : False if the caller knows the include holds this mesh already (it is then
+        neither rendered nor read).
 
     Returns
     -------
     list of the paths written (the mesh include is rewritten only when its content changed).
     """
     out_dir = Path(out_dir)
-    starter, engine, mesh = render_text(deck, case_id, mesh_include, shared_mesh)
+    starter, engine, mesh = render_text(deck, case_id, mesh_include, shared_mesh, write_mesh)
     paths = [out_dir / f"{case_id}_0000.rad", out_dir / f"{case_id}_0001.rad"]
     write_text(paths[0], starter)
     write_text(paths[1], engine)
     if mesh_include:
         mpath = out_dir / mesh_include
-        if not (mpath.is_file() and mpath.read_text() == mesh):
+        if mesh is not None and not (mpath.is_file() and mpath.read_text() == mesh):
             write_text(mpath, mesh)
         paths.append(mpath)
     return paths

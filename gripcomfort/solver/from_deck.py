@@ -550,11 +550,12 @@ def _solid_stiffness(x0, tris, tets, bulk, stfac):
 def _solid_stiffness_raw(x0, tris, tets, bulk, stfac):
     from .contact import segment_stiffness_solid, segment_tets
 
-    on = segment_tets(tris, tets) >= 0
-    if on.all() or on.sum() < 0.5 * len(tris):
-        return segment_stiffness_solid(x0, tris, tets, bulk, stfac)   # raises if not all on
+    e = segment_tets(tris, tets)
+    on = e >= 0
+    if on.all() or on.sum() < 0.5 * len(tris):   # raises if not all on
+        return segment_stiffness_solid(x0, tris, tets, bulk, stfac, seg_tets=e)
     k = np.empty(len(tris))
-    k[on] = segment_stiffness_solid(x0, tris[on], tets, bulk, stfac)
+    k[on] = segment_stiffness_solid(x0, tris[on], tets, bulk, stfac, seg_tets=e[on])
     k[~on] = np.median(k[on])
     return k
 
