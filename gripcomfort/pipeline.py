@@ -18,7 +18,7 @@ reason and the others go on.
 import json
 import time
 import traceback
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -181,9 +181,9 @@ class Renderer:
             self.weights[key] = pregrasp.blend_weights(hand)
         return self.weights[key]
 
-    def pose_all(self, conds, jobs=1):
-        """Pose every pre-grasp posture `conds` need and are not posed yet, one task per hand
-        and handle, `jobs` of them at once in local processes."""
+    def pose_tasks(self, conds):
+        """The pre-grasp postures `conds` need and are not posed yet, one task (arguments of
+        `_pose_group`) per hand and handle."""
         groups = {}
         for cond in conds:
             hand, _, obj, pre = self._placed(cond)
@@ -196,19 +196,31 @@ class Renderer:
                                                 {}))
             g[3][item[0]] = item
         tasks = [(hand, w, cyl, list(items.values())) for hand, w, cyl, items in groups.values()]
-        if not tasks:
-            return
-        n = sum(len(t[3]) for t in tasks)
-        self._say(f"posing {n} pre-grasp postures ({len(tasks)} hand x handle groups, "
-                  f"{min(jobs, len(tasks))} at once)")
+        if tasks:
+            n = sum(len(t[3]) for t in tasks)
+            self._say(f"posing {n} pre-grasp postures ({len(tasks)} hand x handle groups)")
+        return tasks
+
+    def posed(self, task, poses, k, n):
+        """Keep the postures `_pose_group(*task)` returned (the k-th of n tasks)."""
+        self.poses.update(poses)
+        hand_label, _, d_mm = task[3][0][0][:3]
+        self._say(f"[{k}/{n}] posed hand {hand_label} round the {d_mm:g} mm handle "
+                  f"({len(poses)} thumb positions)")
+
+    def pose_key(self, cond):
+        """The key of `cond`'s pre-grasp posture in `poses` (None: it starts flat)."""
+        return self._pose_item(cond)[0] if self._placed(cond)[3] else None
+
+    def pose_all(self, conds, jobs=1):
+        """Pose every pre-grasp posture `conds` need and are not posed yet, `jobs` tasks at
+        once in local processes."""
+        tasks = self.pose_tasks(conds)
         pool = ProcessPoolExecutor(min(jobs, len(tasks))) if jobs > 1 and len(tasks) > 1 else None
         results = pool.map(_pose_group, *zip(*tasks)) if pool else (_pose_group(*t) for t in tasks)
         try:
             for k, (t, poses) in enumerate(zip(tasks, results), 1):
-                self.poses.update(poses)
-                hand_label, _, d_mm = t[3][0][0][:3]
-                self._say(f"[{k}/{len(tasks)}] posed hand {hand_label} round the {d_mm:g} mm "
-                          f"handle ({len(poses)} thumb positions)")
+                self.posed(t, poses, k, len(tasks))
         finally:
             if pool:
                 pool.shutdown()
@@ -434,7 +446,6 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
     out_dir = Path(out_dir)
     conds = matrix.conditions(case_ids)
     renderer = Renderer(out_dir, progress)
-    renderer.pose_all(conds, jobs if scheduler is None else 1)
     tries = int(matrix.parameters.get("thumb_tries", 0))
     tip_tries = int(matrix.parameters.get("thumb_tip_tries", 0))
     if tuning is None:
@@ -453,19 +464,31 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
         solved.append(row["case"])
         _report(progress, len(solved), len(todo), row)
 
+    def render_ready():   # render (and send) every case whose posture is there
+        for cond in conds:
+            key = waiting.get(cond.case_id, False)
+            if key is False or (key is not None and key not in renderer.poses):
+                continue
+            del waiting[cond.case_id]
+            files = renderer.render(with_tuning(cond, tuned[cond.case_id]))
+            cases.append((cond, files))
+            done = _finished_row(files)
+            if done is not None:
+                rows[cond.case_id] = done
+            elif claim(files):
+                todo.append((cond, files))
+                solves.submit(cond, files)
+            else:
+                busy.append((cond, files))
+
+    waiting = {c.case_id: renderer.pose_key(c) for c in conds}   # case → its posture's key
     with Solves(jobs, scheduler, dynamic) as solves:
         try:
-            for cond in conds:
-                files = renderer.render(with_tuning(cond, tuned[cond.case_id]))
-                cases.append((cond, files))
-                done = _finished_row(files)
-                if done is not None:
-                    rows[cond.case_id] = done
-                elif claim(files):
-                    todo.append((cond, files))
-                    solves.submit(cond, files)
-                else:
-                    busy.append((cond, files))
+            tasks = renderer.pose_tasks(conds)
+            render_ready()
+            for k, (task, poses) in enumerate(solves.map_here(_pose_group, tasks), 1):
+                renderer.posed(task, poses, k, len(tasks))
+                render_ready()
             progress(f"{len(cases)} cases: {len(rows)} already solved, {len(todo)} to solve"
                      + (f", {len(busy)} being solved by another run" if busy else ""))
             ThumbTuner(renderer, [ct for ct in cases if ct not in busy], rows, tries, tip_tries,
@@ -476,7 +499,7 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
     for cond, files in busy:   # another run may have finished them meanwhile
         rows[cond.case_id] = _finished_row(files) or {
             **cond.keys(), "converged": False, "failure": "being solved by another run"}
-    return write_dataset([rows[c.case_id] for c, _ in cases], out_dir, progress)
+    return write_dataset([rows[c.case_id] for c in conds], out_dir, progress)
 
 
 # --- thumb tuning --------------------------------------------------------------------------------
@@ -797,6 +820,17 @@ class Solves:
             self.queue.append((files, payload))
             return
         self.pending[fut] = files
+
+    def map_here(self, fn, tasks):
+        """Yield (task, fn(*task)) as they finish, in the local processes ahead of the solves
+        submitted meanwhile, else here (a Dask run poses its hands on the client)."""
+        if self.pool is None:
+            for task in tasks:
+                yield task, fn(*task)
+            return
+        futures = {self.pool.submit(fn, *task): task for task in tasks}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
 
     def completed(self):
         """Yield (files, result) as cases finish, until none is left to solve."""
