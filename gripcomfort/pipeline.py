@@ -486,7 +486,7 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
         try:
             tasks = renderer.pose_tasks(conds)
             render_ready()
-            for k, (task, poses) in enumerate(solves.map_here(_pose_group, tasks), 1):
+            for k, (task, poses) in enumerate(solves.map_local(_pose_group, tasks), 1):
                 renderer.posed(task, poses, k, len(tasks))
                 render_ready()
             progress(f"{len(cases)} cases: {len(rows)} already solved, {len(todo)} to solve"
@@ -809,19 +809,19 @@ class Solves:
             self.client.close()
 
     def submit(self, cond, files):
+        if self.pool is None and self.client is None:
+            self.queue.append((cond, files))     # its deck is read when its turn comes
+            return
         payload = case_payload(cond, files, self.dynamic)
         self.sent += 1
         if self.client is not None:       # a key per solve: a case's tries must not share one
             fut = self.client.submit(solve_payload, payload, pure=False,
                                      key=f"case-{payload['case']}-{self.sent}")
-        elif self.pool is not None:
-            fut = self.pool.submit(solve_payload, payload)
         else:
-            self.queue.append((files, payload))
-            return
+            fut = self.pool.submit(solve_payload, payload)
         self.pending[fut] = files
 
-    def map_here(self, fn, tasks):
+    def map_local(self, fn, tasks):
         """Yield (task, fn(*task)) as they finish, in the local processes ahead of the solves
         submitted meanwhile, else here (a Dask run poses its hands on the client)."""
         if self.pool is None:
@@ -836,8 +836,8 @@ class Solves:
         """Yield (files, result) as cases finish, until none is left to solve."""
         while self.queue or self.pending:
             if self.queue:
-                files, payload = self.queue.pop(0)
-                yield files, solve_payload(payload)
+                cond, files = self.queue.pop(0)
+                yield files, solve_payload(case_payload(cond, files, self.dynamic))
                 continue
             if self.client is not None:
                 from dask.distributed import wait as dask_wait
