@@ -201,29 +201,27 @@ class Renderer:
             self._say(f"posing {n} pre-grasp postures ({len(tasks)} hand x handle groups)")
         return tasks
 
-    def posed(self, task, poses, k, n):
-        """Keep the postures `_pose_group(*task)` returned (the k-th of n tasks)."""
-        self.poses.update(poses)
-        hand_label, _, d_mm = task[3][0][0][:3]
-        self._say(f"[{k}/{n}] posed hand {hand_label} round the {d_mm:g} mm handle "
-                  f"({len(poses)} thumb positions)")
+    def posing(self, conds, solves):
+        """Pose every pre-grasp posture `conds` need and are not posed yet in `solves`' local
+        processes (a `Solves`), yielding after each hand x handle group is kept."""
+        tasks = self.pose_tasks(conds)
+        for k, (task, poses) in enumerate(solves.map_local(_pose_group, tasks), 1):
+            self.poses.update(poses)
+            hand_label, _, d_mm = task[3][0][0][:3]
+            self._say(f"[{k}/{len(tasks)}] posed hand {hand_label} round the {d_mm:g} mm "
+                      f"handle ({len(poses)} thumb positions)")
+            yield
 
     def pose_key(self, cond):
         """The key of `cond`'s pre-grasp posture in `poses` (None: it starts flat)."""
         return self._pose_item(cond)[0] if self._placed(cond)[3] else None
 
     def pose_all(self, conds, jobs=1):
-        """Pose every pre-grasp posture `conds` need and are not posed yet, `jobs` tasks at
+        """Pose every pre-grasp posture `conds` need and are not posed yet, `jobs` groups at
         once in local processes."""
-        tasks = self.pose_tasks(conds)
-        pool = ProcessPoolExecutor(min(jobs, len(tasks))) if jobs > 1 and len(tasks) > 1 else None
-        results = pool.map(_pose_group, *zip(*tasks)) if pool else (_pose_group(*t) for t in tasks)
-        try:
-            for k, (t, poses) in enumerate(zip(tasks, results), 1):
-                self.posed(t, poses, k, len(tasks))
-        finally:
-            if pool:
-                pool.shutdown()
+        with Solves(jobs) as solves:
+            for _ in self.posing(conds, solves):
+                pass
 
     def render(self, cond, directory=None):
         """Write `cond`'s deck into its case directory (or `directory`, a sibling of it);
@@ -465,11 +463,10 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
         _report(progress, len(solved), len(todo), row)
 
     def render_ready():   # render (and send) every case whose posture is there
-        for cond in conds:
-            key = waiting.get(cond.case_id, False)
-            if key is False or (key is not None and key not in renderer.poses):
+        for cid, (cond, key) in list(waiting.items()):
+            if key is not None and key not in renderer.poses:
                 continue
-            del waiting[cond.case_id]
+            del waiting[cid]
             files = renderer.render(with_tuning(cond, tuned[cond.case_id]))
             cases.append((cond, files))
             done = _finished_row(files)
@@ -481,13 +478,11 @@ def run_matrix(matrix, out_dir, jobs=1, case_ids=None, progress=print, dynamic=F
             else:
                 busy.append((cond, files))
 
-    waiting = {c.case_id: renderer.pose_key(c) for c in conds}   # case → its posture's key
+    waiting = {c.case_id: (c, renderer.pose_key(c)) for c in conds}   # and its posture's key
     with Solves(jobs, scheduler, dynamic) as solves:
         try:
-            tasks = renderer.pose_tasks(conds)
             render_ready()
-            for k, (task, poses) in enumerate(solves.map_local(_pose_group, tasks), 1):
-                renderer.posed(task, poses, k, len(tasks))
+            for _ in renderer.posing(conds, solves):
                 render_ready()
             progress(f"{len(cases)} cases: {len(rows)} already solved, {len(todo)} to solve"
                      + (f", {len(busy)} being solved by another run" if busy else ""))
