@@ -721,6 +721,7 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                     pen0):
     e1, e2, nrm, bn, w = work[0], work[1], work[2], work[3], work[4]
     bw, d, F, nn = work[5], work[6], work[7], work[8]
+    cn, cw = work[9], work[10]        # the carried edge's direction and weights
     for j in range(3):
         reaction[j] = 0.0
     max_pen = 0.0
@@ -776,25 +777,26 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
         if tri_out[i] >= 0 and best != tri_out[i]:
             # carried past the edge of the face it was on, if that is shallower than any face
             # it projects into now (a node at a crease edge must not jump to a deeper face)
-            keep = (bn[0], bn[1], bn[2], bw[0], bw[1], bw[2])
-            pe = _past_edge(node_x, tris, tri_start, tri_index, tri_out[i], s, gap, depth, bn,
-                            bw, e1, e2, d)
-            wpe = 1.0
-            if pe > 0.0 and pe < best_pen and self_contact:   # the face it slid off: weight
-                if not have_nn:
-                    _node_normal(node_x, tris, tri_start, tri_index, s, nn)
-                    have_nn = True
-                t = tri_out[i]
-                m0, m1, m2 = _tri_normal(node_x, tris[t, 0], tris[t, 1], tris[t, 2])
-                length = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
-                wpe = 0.0
-                if length > 0.0:
-                    nrm[0], nrm[1], nrm[2] = m0 / length, m1 / length, m2 / length
-                    wpe = _facing(nn, nrm)
-            if pe > 0.0 and pe < best_pen and wpe > 0.0:
-                best, best_pen, best_w = tri_out[i], pe, wpe
-            else:
-                bn[0], bn[1], bn[2], bw[0], bw[1], bw[2] = keep
+            pe = _past_edge(node_x, tris, tri_start, tri_index, tri_out[i], s, gap, depth, cn,
+                            cw, e1, e2, d)
+            if pe > 0.0 and pe < best_pen:
+                wpe = 1.0
+                if self_contact:                # the face it slid off: its facing weight
+                    if not have_nn:
+                        _node_normal(node_x, tris, tri_start, tri_index, s, nn)
+                        have_nn = True
+                    t = tri_out[i]
+                    m0, m1, m2 = _tri_normal(node_x, tris[t, 0], tris[t, 1], tris[t, 2])
+                    length = np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+                    wpe = 0.0
+                    if length > 0.0:
+                        nrm[0], nrm[1], nrm[2] = m0 / length, m1 / length, m2 / length
+                        wpe = _facing(nn, nrm)
+                if wpe > 0.0:
+                    best, best_pen, best_w = tri_out[i], pe, wpe
+                    for j in range(3):
+                        bn[j] = cn[j]
+                        bw[j] = cw[j]
         if best >= 0:
             # variable gap: the first penetration seen is the node's offset, which shrinks
             # as the node moves out (0 and no offset for a constant gap)
