@@ -584,7 +584,9 @@ def _grasp_fire():
 # budget (solve_static adaptive). 8 mm grasp: 3 increments 2,210 steps, 5: 3,210, 10: 5,240,
 # 20: 8,760 (each equilibrium converged to the same tolerance). 5,000 was too few for the first
 # increment of two pre-grasp p5 cases (D60-p05-M9: residual 1.7e-3 at 5,000 steps, halved
-# five times in vain); with 8,000 they converge in 7,300 steps in all.
+# five times in vain); with 8,000 they converge in 7,300 steps in all. With friction the
+# answer depends on the count (the 8 mm matrix's median contact force 69 N at 4, 88 at 8, 94
+# at 16; without friction the same at 4 and 8): README, "The grip depends on the load path".
 INCREMENTS = 4
 INCREMENT_BUDGET = 8000
 # An increment frozen this long without converging is halved at once (integrate.Stall): in the
