@@ -591,8 +591,10 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
         `max_cuts` halvings below the increment asked for; after a success the increment grows
         back (x2, at most end_time / increments). Each equilibrium is still converged to `tol`
         and `ke_tol`: only the path between them changes, so few large increments can be asked
-        for and cut only where the load needs it. RunResult.increments counts the converged
-        ones.
+        for and cut only where the load needs it. With friction the path changes the answer
+        (each contact sticks or slides along the relaxation's fictitious motion): the increment
+        count is then a discretisation to converge, not a free choice (README, "The grip
+        depends on the load path"). RunResult.increments counts the converged ones.
     stall_steps : > 0: an increment frozen without converging for this many steps (`Stall`)
         fails at once ("stalled") instead of using up its step budget.
     """
