@@ -585,8 +585,9 @@ def _grasp_fire():
 # 20: 8,760 (each equilibrium converged to the same tolerance). 5,000 was too few for the first
 # increment of two pre-grasp p5 cases (D60-p05-M9: residual 1.7e-3 at 5,000 steps, halved
 # five times in vain); with 8,000 they converge in 7,300 steps in all. With friction the
-# answer depends on the count (the 8 mm matrix's median contact force 69 N at 4, 88 at 8, 94
-# at 16; without friction the same at 4 and 8): README, "The grip depends on the load path".
+# answer depends on the count and does not settle as it grows (the 8 mm matrix's median
+# contact force 69 N at 4, 88 at 8, 94 at 16; its 60 mm cases 40 / 60 / 64 / 53 N at 4 / 8 /
+# 16 / 32; without friction the same at 4 and 8): README, "The grip depends on the load path".
 INCREMENTS = 4
 INCREMENT_BUDGET = 8000
 # An increment frozen this long without converging is halved at once (integrate.Stall): in the
