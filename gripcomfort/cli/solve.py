@@ -10,8 +10,9 @@ from gripcomfort.cli.options import out_option
 @out_option
 @click.option("--dynamic", is_flag=True,
               help="Integrate physical time to the /RUN end time (default: quasi-static).")
-@click.option("--increments", type=click.IntRange(min=1), default=4, show_default=True,
-              help="Quasi-static load increments (each halved where it does not converge).")
+@click.option("--increments", type=click.IntRange(min=1), default=None,
+              help="Quasi-static load increments (each halved where it does not converge); "
+                   "default: from_deck.INCREMENTS.")
 @click.option("--tol", type=float, default=1e-3, show_default=True,
               help="Relative force residual of a converged increment.")
 @click.option("--max-steps", type=click.IntRange(min=1), default=500_000, show_default=True,
@@ -33,7 +34,8 @@ def command(deck, out_dir, dynamic, increments, tol, max_steps, pressure_average
         click.echo(f"  increment {k}/{n}: {steps} steps, residual {residual:.2e}, "
                    f"ke/ie {ke_ratio:.2e}", err=True)
 
-    run, summary = solve_deck(deck, out, dynamic=dynamic, increments=increments, tol=tol,
+    kw = {} if increments is None else {"increments": increments}
+    run, summary = solve_deck(deck, out, dynamic=dynamic, tol=tol, **kw,
                               max_steps=max_steps, pressure_average=pressure_average,
                               progress=progress, exact_cylinder=not faceted)
     state = "converged" if summary["converged"] else f"FAILED: {summary['failure']}"

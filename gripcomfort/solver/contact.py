@@ -29,10 +29,14 @@ Normal force: f_n = k pen along the face normal (linear penalty). Friction: a ta
 penalty spring of the same stiffness from the node to its stick point on the main surface, capped
 at mu f_n (Coulomb). The stick point is the history per contact pair: a material point of the
 main surface (triangle + barycentric coordinates; cylinder-frame coordinates for the cylinder),
-set where the node was one step before the contact started (x - dt v, so a node that arrives
-sliding carries full friction at once); when the spring force exceeds the cap, the stick point
-is dragged along so that the force equals mu f_n (slip). Otherwise friction depends on positions
-only, not on how the driver scales or resets velocities.
+set where the node was before the contact started (so a node that arrives sliding carries full
+friction at once); when the spring force exceeds the cap, the stick point is dragged along so
+that the force equals mu f_n (slip). Friction depends on positions only, not on how the driver
+scales or resets velocities. Two ways to keep the history: in dynamics the stick points move at
+every evaluation ("before" is x - dt v, one step ago); a quasi-static driver commits them at
+each equilibrium (``commit_friction``) and every evaluation until the next starts from those
+("before" is the committed position), so that an increment's friction is a function of where
+it ends, not of the relaxation's fictitious motion on the way there.
 
 The force on the node goes into ``node_f``; the reaction -w_j F goes to the three main nodes
 (barycentric weights w), so a rigid main body gets it through the skeleton. The reaction on a
@@ -401,10 +405,26 @@ class SurfaceState:
     tri: np.ndarray
     reaction: np.ndarray
     pen0: np.ndarray
+    stick_tri0: np.ndarray = None   # committed stick points (`commit_friction`); by default
+    stick_w0: np.ndarray = None     # the trial arrays themselves: updated every evaluation
     steps_since_build: int = 0
     builds: int = 0
     max_penetration: float = 0.0
     energy: float = 0.0
+
+    def __post_init__(self):
+        if self.stick_tri0 is None:
+            self.stick_tri0, self.stick_w0 = self.stick_tri, self.stick_w
+
+    def commit(self, separate):
+        if separate:
+            if self.stick_tri0 is self.stick_tri:
+                self.stick_tri0, self.stick_w0 = self.stick_tri.copy(), self.stick_w.copy()
+            else:
+                self.stick_tri0[:] = self.stick_tri
+                self.stick_w0[:] = self.stick_w
+        else:
+            self.stick_tri0, self.stick_w0 = self.stick_tri, self.stick_w
 
 
 @dataclass
@@ -419,8 +439,27 @@ class CylinderState:
     reaction: np.ndarray
     axis_point: np.ndarray
     axis_prev: np.ndarray
+    stick_on0: np.ndarray = None      # committed stick points, as in SurfaceState
+    stick_local0: np.ndarray = None
+    axis_commit: np.ndarray = None    # the axis point at the last commit
     max_penetration: float = 0.0
     energy: float = 0.0
+
+    def __post_init__(self):
+        if self.stick_on0 is None:
+            self.stick_on0, self.stick_local0 = self.stick_on, self.stick_local
+            self.axis_commit = self.axis_point.copy()
+
+    def commit(self, separate):
+        if separate:
+            if self.stick_on0 is self.stick_on:
+                self.stick_on0, self.stick_local0 = self.stick_on.copy(), self.stick_local.copy()
+            else:
+                self.stick_on0[:] = self.stick_on
+                self.stick_local0[:] = self.stick_local
+            self.axis_commit[:] = self.axis_point
+        else:
+            self.stick_on0, self.stick_local0 = self.stick_on, self.stick_local
 
 
 @dataclass
@@ -433,6 +472,7 @@ class ContactState:
     node_fn: np.ndarray
     node_pen: np.ndarray
     work: np.ndarray  # scratch vectors of the kernels (so that they do not allocate)
+    x_ref: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # positions at commit
 
     @property
     def max_penetration(self):
@@ -714,14 +754,30 @@ def _past_edge(node_x, tris, tri_start, tri_index, t, s, gap, depth, bn, bw, e1,
     return gap + dist
 
 
+@njit(cache=True, inline="always")
+def _ref_x(node_x, node_v, dt, x_ref, n, j, f):
+    """Coordinate j of node n a fraction f of the way from the reference positions (x_ref
+    when given, else x - dt v) to the current ones."""
+    r = x_ref[n, j] if x_ref.shape[0] > 0 else node_x[n, j] - dt * node_v[n, j]
+    return r + f * (node_x[n, j] - r)
+
+
+@njit(cache=True, inline="always")
+def _touch_fraction(h0, pen):
+    """Where the straight path from a reference point at distance h0 outside the surface to the
+    current one, pen behind it, crosses it (0 when it was not outside)."""
+    return h0 / (h0 + pen) if h0 > 0.0 else 0.0
+
+
 @njit(cache=True)
 def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_start, cand_tri,
                     mu, gap, depth, self_contact, tri_start, tri_index, stick_tri, stick_w,
-                    fn_out, pen_out, tri_out, node_area, node_fn, node_pen, reaction, work,
-                    pen0):
+                    stick_tri0, stick_w0, x_ref, fn_out, pen_out, tri_out, node_area, node_fn,
+                    node_pen, reaction, work, pen0):
     e1, e2, nrm, bn, w = work[0], work[1], work[2], work[3], work[4]
     bw, d, F, nn = work[5], work[6], work[7], work[8]
     cn, cw = work[9], work[10]        # the carried edge's direction and weights
+    sw = work[11]                     # the stick point's weights
     for j in range(3):
         reaction[j] = 0.0
     max_pen = 0.0
@@ -819,30 +875,49 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
         for j in range(3):
             F[j] = fn * bn[j]
         if mu > 0.0:
-            if stick_tri[i] < 0:
-                # contact starts: the stick point is the surface point that was under the node
-                # one step ago (positions x - dt v), so a node that arrives sliding carries
-                # its friction force from its first step in contact
-                stick_tri[i] = best
+            # the stick point this evaluation starts from: the committed one (stick_tri0,
+            # stick_w0; the same arrays as the trial ones when updated every step)
+            st = stick_tri0[i]
+            if st >= 0:
                 for j in range(3):
-                    stick_w[i, j] = bw[j]
-                if dt > 0.0:
+                    sw[j] = stick_w0[i, j]
+            else:
+                # contact starts: the stick point is the surface point under the node where
+                # the straight path from the reference positions (x_ref, the last commit; or
+                # x - dt v, one step ago) to the current ones met the surface, so a node that
+                # arrives sliding carries its friction force at once and one that lands
+                # carries none of its approach
+                st = best
+                for j in range(3):
+                    sw[j] = bw[j]
+                if dt > 0.0 or x_ref.shape[0] > 0:
                     a = tris[best, 0]
-                    for j in range(3):
-                        pa = node_x[a, j] - dt * node_v[a, j]
-                        e1[j] = node_x[tris[best, 1], j] - dt * node_v[tris[best, 1], j] - pa
-                        e2[j] = node_x[tris[best, 2], j] - dt * node_v[tris[best, 2], j] - pa
-                        d[j] = node_x[s, j] - dt * node_v[s, j] - pa
+                    f = 0.0
+                    for rep in range(2):          # the reference gap, then at the touch
+                        for j in range(3):
+                            pa = _ref_x(node_x, node_v, dt, x_ref, a, j, f)
+                            e1[j] = _ref_x(node_x, node_v, dt, x_ref, tris[best, 1], j, f) - pa
+                            e2[j] = _ref_x(node_x, node_v, dt, x_ref, tris[best, 2], j, f) - pa
+                            d[j] = _ref_x(node_x, node_v, dt, x_ref, s, j, f) - pa
+                        if rep == 0:
+                            nrm[0] = e1[1] * e2[2] - e1[2] * e2[1]
+                            nrm[1] = e1[2] * e2[0] - e1[0] * e2[2]
+                            nrm[2] = e1[0] * e2[1] - e1[1] * e2[0]
+                            area2 = np.sqrt(nrm[0] ** 2 + nrm[1] ** 2 + nrm[2] ** 2)
+                            if area2 > 0.0:       # (distance to touch: g - gap + pen0 >= 0)
+                                h0 = ((nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2]) / area2
+                                      - gap + pen0[i])
+                                f = _touch_fraction(h0, best_pen)
+                            if f == 0.0:
+                                break
                     ok, v, u = _barycentric(e1, e2, d)
                     if ok:
-                        stick_w[i, 0] = 1.0 - u - v
-                        stick_w[i, 1] = v
-                        stick_w[i, 2] = u
-            st = stick_tri[i]
+                        sw[0] = 1.0 - u - v
+                        sw[1] = v
+                        sw[2] = u
             for j in range(3):
-                xs = (stick_w[i, 0] * node_x[tris[st, 0], j]
-                      + stick_w[i, 1] * node_x[tris[st, 1], j]
-                      + stick_w[i, 2] * node_x[tris[st, 2], j])
+                xs = (sw[0] * node_x[tris[st, 0], j] + sw[1] * node_x[tris[st, 1], j]
+                      + sw[2] * node_x[tris[st, 2], j])
                 d[j] = node_x[s, j] - xs
             dn = d[0] * bn[0] + d[1] * bn[1] + d[2] * bn[2]
             for j in range(3):
@@ -863,15 +938,18 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                 # (edges e2, nrm from vertex a; e1 = new stick point - a)
                 ok, v, u = _barycentric(e2, nrm, e1)
                 if ok:                      # degenerate triangle: keep the old stick point
-                    stick_tri[i] = best
-                    stick_w[i, 0] = 1.0 - u - v
-                    stick_w[i, 1] = v
-                    stick_w[i, 2] = u
+                    st = best
+                    sw[0] = 1.0 - u - v
+                    sw[1] = v
+                    sw[2] = u
                 energy += 0.5 * cap * lam
             else:
                 for j in range(3):
                     F[j] -= k * d[j]
                 energy += 0.5 * k * dt_len * dt_len
+            stick_tri[i] = st
+            for j in range(3):
+                stick_w[i, j] = sw[j]
         # the force on the node, the reaction on the main nodes by clipped barycentric weights
         wsum = 0.0
         for j in range(3):
@@ -898,10 +976,10 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
 
 
 @njit(cache=True)
-def _cylinder_kernel(node_x, node_v, dt, node_f, sec, sec_k, mu, gap, a, a_prev, dirn, radius,
-                     s0, s1, caps, stick_on, stick_local, fn_out, pen_out, node_fn, node_pen,
-                     reaction, work):
-    r, n, d, F, cp = work[0], work[1], work[2], work[3], work[4]
+def _cylinder_kernel(node_x, node_v, dt, node_f, sec, sec_k, mu, gap, a, a_ref, dirn, radius,
+                     s0, s1, caps, stick_on, stick_local, stick_on0, stick_local0, x_ref,
+                     fn_out, pen_out, node_fn, node_pen, reaction, work):
+    r, n, d, F, cp, sl = work[0], work[1], work[2], work[3], work[4], work[5]
     for j in range(3):
         reaction[j] = 0.0
     max_pen = 0.0
@@ -945,19 +1023,31 @@ def _cylinder_kernel(node_x, node_v, dt, node_f, sec, sec_k, mu, gap, a, a_prev,
         for j in range(3):
             F[j] = fn * n[j]
         if mu > 0.0:
-            if not stick_on[i]:
-                # contact starts: stick where the node was one step ago (cylinder frame),
-                # moved into the tangent plane of the current contact point
-                stick_on[i] = True
+            # start from the committed stick point (stick_on0, stick_local0)
+            if stick_on0[i]:
                 for j in range(3):
-                    d[j] = node_x[s, j] - dt * node_v[s, j] - a_prev[j]
-                    stick_local[i, j] = cp[j]
-                    d[j] -= stick_local[i, j]
+                    sl[j] = stick_local0[i, j]
+            else:
+                # contact starts: stick where the straight path from the reference position
+                # (cylinder frame of then: axis point a_ref) met the lateral surface (ends: the
+                # reference position), moved into the tangent plane of the current contact point
+                f = 0.0
+                if face == 0:
+                    for j in range(3):
+                        d[j] = _ref_x(node_x, node_v, dt, x_ref, s, j, 0.0) - a_ref[j]
+                    sa0 = d[0] * dirn[0] + d[1] * dirn[1] + d[2] * dirn[2]
+                    for j in range(3):
+                        d[j] -= sa0 * dirn[j]
+                    h0 = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2) - radius - gap
+                    f = _touch_fraction(h0, pen)
+                for j in range(3):
+                    d[j] = (_ref_x(node_x, node_v, dt, x_ref, s, j, f)
+                            - (a_ref[j] + f * (a[j] - a_ref[j])) - cp[j])
                 dn = d[0] * n[0] + d[1] * n[1] + d[2] * n[2]
                 for j in range(3):
-                    stick_local[i, j] += d[j] - dn * n[j]
+                    sl[j] = cp[j] + d[j] - dn * n[j]
             for j in range(3):
-                d[j] = node_x[s, j] - (a[j] + stick_local[i, j])
+                d[j] = node_x[s, j] - (a[j] + sl[j])
             dn = d[0] * n[0] + d[1] * n[1] + d[2] * n[2]
             for j in range(3):
                 d[j] -= dn * n[j]
@@ -967,12 +1057,15 @@ def _cylinder_kernel(node_x, node_v, dt, node_f, sec, sec_k, mu, gap, a, a_prev,
                 lam = cap / k
                 for j in range(3):
                     F[j] -= cap * d[j] / dl
-                    stick_local[i, j] = cp[j] - lam * d[j] / dl
+                    sl[j] = cp[j] - lam * d[j] / dl
                 energy += 0.5 * cap * lam
             else:
                 for j in range(3):
                     F[j] -= k * d[j]
                 energy += 0.5 * k * dl * dl
+            stick_on[i] = True
+            for j in range(3):
+                stick_local[i, j] = sl[j]
         for j in range(3):
             node_f[s, j] += F[j]
             reaction[j] -= F[j]
@@ -1026,11 +1119,12 @@ def contact_forces_arrays(contact, cstate, node_x, node_f, t=0.0, node_v=None, d
                 for j in range(3):
                     st.axis_point[j] = itf.point[j] + off * itf.motion_dir[j]
                     st.axis_prev[j] = itf.point[j] + off_prev * itf.motion_dir[j]
+            a_ref = st.axis_commit if len(cstate.x_ref) else st.axis_prev
             st.max_penetration, st.energy = _cylinder_kernel(
                 node_x, node_v, dt, node_f, itf.sec, itf.sec_k, itf.mu, itf.gap, st.axis_point,
-                st.axis_prev, itf.direction, itf.radius, itf.s0, itf.s1, itf.caps, st.stick_on,
-                st.stick_local, st.fn, st.pen, cstate.node_fn, cstate.node_pen, st.reaction,
-                cstate.work)
+                a_ref, itf.direction, itf.radius, itf.s0, itf.s1, itf.caps, st.stick_on,
+                st.stick_local, st.stick_on0, st.stick_local0, cstate.x_ref, st.fn, st.pen,
+                cstate.node_fn, cstate.node_pen, st.reaction, cstate.work)
             if c >= 0:
                 node_f[c] += st.reaction
             continue
@@ -1044,8 +1138,9 @@ def contact_forces_arrays(contact, cstate, node_x, node_f, t=0.0, node_v=None, d
             node_x, node_v, dt, node_f, itf.sec, itf.sec_k, itf.seg_k, itf.tris, st.cand_start,
             st.cand_tri,
             itf.mu, itf.gap, itf.depth, itf.self_contact, itf.tri_start, itf.tri_index,
-            st.stick_tri, st.stick_w, st.fn, st.pen, st.tri, contact.node_area, cstate.node_fn,
-            cstate.node_pen, st.reaction, cstate.work, st.pen0)
+            st.stick_tri, st.stick_w, st.stick_tri0, st.stick_w0, cstate.x_ref, st.fn, st.pen,
+            st.tri, contact.node_area, cstate.node_fn, cstate.node_pen, st.reaction, cstate.work,
+            st.pen0)
 
 
 def new_state(contact):
@@ -1063,6 +1158,25 @@ def contact_forces(model, state, dt=None, t=None):
         t = getattr(state, "t", 0.0)
     contact_forces_arrays(model.contact, state.contact, state.node_x, state.node_f, t,
                           state.node_v, dt or 0.0)
+
+
+def commit_friction(cstate, node_x=None):
+    """Commit the stick points found at the last evaluation. With ``node_x`` (the positions of
+    an equilibrium, e.g. a converged load increment): every later evaluation measures friction
+    from these stick points, and a contact that starts from where its node was at ``node_x``,
+    until the next commit, so that the friction of an increment is a function of its end
+    positions alone (backward Euler in the load, as an implicit code's return mapping), not of
+    the relaxation's fictitious path to them. Without ``node_x``: back to stick points updated
+    at every evaluation (dynamics)."""
+    separate = node_x is not None
+    for st in cstate.interfaces:
+        st.commit(separate)
+    if separate:
+        if cstate.x_ref.shape != node_x.shape:
+            cstate.x_ref = np.empty_like(node_x)
+        cstate.x_ref[:] = node_x
+    else:
+        cstate.x_ref = np.zeros((0, 3))
 
 
 def contact_pressure(contact, cstate):

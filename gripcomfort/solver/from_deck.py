@@ -581,14 +581,14 @@ def _grasp_fire():
 
 
 # quasi-static decks: few large increments, halved where one does not converge within this
-# budget (solve_static adaptive). 8 mm grasp: 3 increments 2,210 steps, 5: 3,210, 10: 5,240,
-# 20: 8,760 (each equilibrium converged to the same tolerance). 5,000 was too few for the first
-# increment of two pre-grasp p5 cases (D60-p05-M9: residual 1.7e-3 at 5,000 steps, halved
-# five times in vain); with 8,000 they converge in 7,300 steps in all. With friction the
-# answer depends on the count and does not settle as it grows (the 8 mm matrix's median
-# contact force 69 N at 4, 88 at 8, 94 at 16; its 60 mm cases 40 / 60 / 64 / 53 N at 4 / 8 /
-# 16 / 32; without friction the same at 4 and 8): README, "The grip depends on the load path".
-INCREMENTS = 4
+# budget (solve_static adaptive). 5,000 steps were too few for the first increment of two
+# pre-grasp p5 cases (D60-p05-M9: residual 1.7e-3 at 5,000 steps, halved five times in vain);
+# with 8,000 they converge. With friction the count is a discretisation of the load path
+# (friction is measured from each increment's start, contact.commit_friction): on the 8 mm
+# matrix (untuned) 2 increments give a median contact force 0.952 of 16's (0.90-1.00) and
+# comfort within a median 0.016 of it, for 0.30 of its steps, which keeps the 5 mm matrix in
+# its time budget (README, "The grip depended on the load path").
+INCREMENTS = 2
 INCREMENT_BUDGET = 8000
 # An increment frozen this long without converging is halved at once (integrate.Stall): in the
 # 5 mm matrix three increments froze and each used up the 8,000 steps (19,000 of the matrix's

@@ -591,10 +591,12 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
         `max_cuts` halvings below the increment asked for; after a success the increment grows
         back (x2, at most end_time / increments). Each equilibrium is still converged to `tol`
         and `ke_tol`: only the path between them changes, so few large increments can be asked
-        for and cut only where the load needs it. With friction the path changes the answer
-        (each contact sticks or slides along the relaxation's fictitious motion): the increment
-        count is then a discretisation to converge, not a free choice (README, "The grip
-        depends on the load path"). RunResult.increments counts the converged ones.
+        for and cut only where the load needs it. With friction the path changes the answer:
+        the stick points are committed at each equilibrium (`contact.commit_friction`), so an
+        increment's friction depends on where it ends, not on the relaxation's motion, and the
+        increment count is a discretisation of the load path (backward Euler) that converges
+        as it grows (README, "The grip depended on the load path"). RunResult.increments
+        counts the converged ones.
     stall_steps : > 0: an increment frozen without converging for this many steps (`Stall`)
         fails at once ("stalled") instead of using up its step budget.
     """
@@ -618,6 +620,10 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
     lam_prev = _load_levels(model, 0.0)   # load-function values at the last converged time
     dlam = np.zeros_like(lam_prev)        # their change over the last increment
     initialize(model, state, 0.0)
+    friction = model.contact is not None        # (state.contact: replaced on a cut's restore)
+    if friction:
+        from .contact import commit_friction
+        commit_friction(state.contact, state.node_x)   # friction measured from equilibria
     ones = np.ones(model.node_count)
     # element rate the uniform mass scaling set (re-scaling keeps every element at it)
     rate_el = 1.0 / state.dt_stable ** 2 - model.extra_rate if state.dt_stable > 0 else 0.0
@@ -769,6 +775,8 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
             break
         inc_done += 1
         t_done = t
+        if friction:
+            commit_friction(state.contact, state.node_x)
         if adaptive:
             saved = copy.deepcopy(state)
             h_inc = min(2.0 * h_inc, h_full)      # grow back after a cut
@@ -781,6 +789,8 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
         lam_prev = lam
         if progress is not None:
             progress(k, max(increments, k), steps, res, ratio)
+    if friction:
+        commit_friction(state.contact)             # stick points per step again
     state.e_kin = kinetic_energy(model, state)
     res = residual(model, state)
     ratio = _ke_ratio(state)

@@ -21,7 +21,7 @@ import pytest
 
 from gripcomfort.solver import integrate
 from gripcomfort.solver import materials as mats
-from gripcomfort.solver.contact import tributary_area
+from gripcomfort.solver.contact import commit_friction, contact_forces, tributary_area
 from gripcomfort.solver.model import ModelBuilder, State
 
 from test_hertz import grid_tets, top_tris
@@ -102,3 +102,94 @@ def test_slides_above_the_coulomb_limit_with_the_kinetic_force():
     accel = 2.0 * np.polyfit(hist[late, 0], hist[late, 1], 2)[0]
     assert accel == pytest.approx(0.2 * MU * N / M, rel=0.03)
     assert (state.node_x[bottom, 0] - P[bottom, 0]).min() > 0.5
+
+
+def _pulled_at_the_bottom(main):
+    """A taller block (4 x 4 x 8 mm, 8 layers): the pressure q on its top, the tangential load
+    0.8 mu q per area on its bottom nodes, both ramped together over [0, 1] ms. ``main``: the
+    rigid plane (triangles) or an exact cylinder of radius 1e4 mm under it (axis along y, the
+    bottom nodes moved down onto its surface, so that every one starts in touch)."""
+    P, tets, idx = grid_tets(np.linspace(0, 4, 5), np.linspace(0, 4, 5), np.linspace(0, 8, 9))
+    bottom = idx[:, :, 0].ravel()
+    R = 1e4
+    if main == "cylinder":
+        P[bottom, 2] = np.sqrt(R * R - (P[bottom, 0] - 2.0) ** 2) - R
+    b = ModelBuilder()
+    b.add_nodes(P)
+    b.add_tets(tets, b.add_material(mats.elastic(RHO, E, 0.3)))
+    area = tributary_area(P, top_tris(idx[:, :, ::-1]))
+    if main == "plane":
+        plane = b.add_nodes(np.array([[-20.0, -20, 0], [40, -20, 0], [40, 40, 0], [-20, 40, 0]]))
+        b.skeleton.add_body("ground", plane, fixed=True)
+        b.contact.add_surface(bottom, [[plane[0], plane[1], plane[2]],
+                                       [plane[0], plane[2], plane[3]]],
+                              stiffness=KAPPA * area, friction=MU)
+    else:
+        b.contact.add_cylinder(bottom, point=[2.0, 0.0, -R], direction=[0, 1, 0], radius=R,
+                               stiffness=KAPPA * area, friction=MU)
+    top = idx[:, :, -1].ravel()
+    top_area = tributary_area(P, top_tris(idx))
+    f = b.add_function([0.0, 1.0], [0.0, 1.0])
+    for i in top:
+        b.add_force([i], "z", f, -Q * top_area[i])
+    for i in bottom:
+        b.add_force([i], "x", f, 0.8 * MU * Q * area[i])
+    b.end_time = 1.0
+    return b.finalize(mass_scaling="uniform"), P, bottom
+
+
+@pytest.mark.parametrize("main", ["plane", "cylinder"])
+def test_proportional_load_gives_the_same_answer_in_any_number_of_increments(main):
+    """Linear elasticity, a linear penalty and Coulomb friction are positively homogeneous, and
+    the block starts in touch without load: under a load that grows in proportion from zero
+    the quasi-static solution grows in proportion too (u(t) = t u(1)), with no history
+    inside the ramp. So the answer may not depend on the number of load increments: with 1, 3
+    and 10 increments every bottom node ends at the same place within 1 % of the largest
+    bottom displacement (the 0.8 mu N pull on the bottom, against its Poisson spread, slips
+    some edge nodes: a partial-slip field, which friction measured along the relaxation's
+    fictitious path instead of from each equilibrium made 6 % different between 1 and 10
+    increments, the mean pull 6.5 times larger). The plane carries T through friction."""
+    ends = []
+    for inc in (1, 3, 10):
+        model, P, bottom = _pulled_at_the_bottom(main)
+        run = integrate.solve_static(model, increments=inc, tol=1e-5, ke_tol=1e-4)
+        assert run.converged, run.failure
+        ends.append(run.state.node_x[bottom] - P[bottom])
+        reaction = run.state.contact.interfaces[0].reaction
+        assert reaction[0] == pytest.approx(0.8 * MU * Q * AREA, rel=1e-3)
+    scale = np.abs(ends[-1][:, :2]).max()
+    for u in ends[:-1]:
+        assert np.abs(u - ends[-1]).max() < 0.01 * scale
+
+
+@pytest.mark.parametrize("main", ["plane", "cylinder"])
+def test_a_contact_that_starts_sticks_where_its_path_met_the_surface(main):
+    """Committed friction (`commit_friction`): a node that was 1 mm outside the surface at the
+    last equilibrium, x_ref = (0, 0, 1), and is now at x = (1, 0, -0.01), 0.01 mm in, started
+    its contact where the straight path between them crossed the surface, at x = 1 / 1.01 (the
+    plane z = 0; for the cylinder of radius 1e4 below it the same to 1e-4). With stiffness k
+    and mu = 1.5 the stick spring is stretched 1 - 1 / 1.01 = 0.0099 mm, below the slip bound
+    mu pen = 0.015 mm: the friction force is exactly -k 0.0099 along x and the normal force
+    k 0.01 (a stick point at x_ref's own projection would be 1 mm off and slip at mu k pen)."""
+    k, mu, R = 2e-3, 1.5, 1e4
+    b = ModelBuilder()
+    node = b.add_nodes(np.array([[0.0, 0.0, 1.0]]))
+    b.add_node_mass(node, 1e-6)
+    if main == "plane":
+        plane = b.add_nodes(np.array([[-20.0, -20, 0], [40, -20, 0], [40, 40, 0], [-20, 40, 0]]))
+        b.skeleton.add_body("ground", plane, fixed=True)
+        b.contact.add_surface(node, [[plane[0], plane[1], plane[2]],
+                                     [plane[0], plane[2], plane[3]]], stiffness=k, friction=mu)
+    else:
+        b.contact.add_cylinder(node, point=[1.0, -5.0, -R], direction=[0, 1, 0], radius=R,
+                               stiffness=k, friction=mu)
+    model = b.finalize()
+    state = State(model)
+    commit_friction(state.contact, state.node_x.copy())
+    state.node_x[0] = [1.0, 0.0, -0.01]
+    state.node_f[:] = 0.0
+    contact_forces(model, state)
+    f = state.node_f[0]
+    assert f[2] == pytest.approx(k * 0.01, rel=1e-3)
+    assert f[0] == pytest.approx(-k * (1.0 - 1.0 / 1.01), rel=2e-3)
+    assert abs(f[1]) < 1e-12
