@@ -386,6 +386,19 @@ class Contact:
                             node_pen=np.zeros(self.n_nodes), work=np.zeros((16, 3)))
 
 
+def _commit(st, names, separate):
+    """Copy the trial stick arrays ``names`` of ``st`` into their committed ``name + "0"``
+    arrays (separate), or make those the trial arrays themselves (not separate)."""
+    for name in names:
+        trial, committed = getattr(st, name), getattr(st, name + "0")
+        if not separate:
+            setattr(st, name + "0", trial)
+        elif committed is trial:
+            setattr(st, name + "0", trial.copy())
+        else:
+            committed[:] = trial
+
+
 @dataclass
 class SurfaceState:
     """Candidate lists (CSR ``cand_start`` (ns+1,), ``cand_tri``), node positions at the last
@@ -417,14 +430,7 @@ class SurfaceState:
             self.stick_tri0, self.stick_w0 = self.stick_tri, self.stick_w
 
     def commit(self, separate):
-        if separate:
-            if self.stick_tri0 is self.stick_tri:
-                self.stick_tri0, self.stick_w0 = self.stick_tri.copy(), self.stick_w.copy()
-            else:
-                self.stick_tri0[:] = self.stick_tri
-                self.stick_w0[:] = self.stick_w
-        else:
-            self.stick_tri0, self.stick_w0 = self.stick_tri, self.stick_w
+        _commit(self, ("stick_tri", "stick_w"), separate)
 
 
 @dataclass
@@ -451,15 +457,9 @@ class CylinderState:
             self.axis_commit = self.axis_point.copy()
 
     def commit(self, separate):
+        _commit(self, ("stick_on", "stick_local"), separate)
         if separate:
-            if self.stick_on0 is self.stick_on:
-                self.stick_on0, self.stick_local0 = self.stick_on.copy(), self.stick_local.copy()
-            else:
-                self.stick_on0[:] = self.stick_on
-                self.stick_local0[:] = self.stick_local
             self.axis_commit[:] = self.axis_point
-        else:
-            self.stick_on0, self.stick_local0 = self.stick_on, self.stick_local
 
 
 @dataclass
@@ -1163,8 +1163,8 @@ def contact_forces(model, state, dt=None, t=None):
 def commit_friction(cstate, node_x=None):
     """Commit the stick points found at the last evaluation. With ``node_x`` (the positions of
     an equilibrium, e.g. a converged load increment): every later evaluation measures friction
-    from these stick points, and a contact that starts from where its node was at ``node_x``,
-    until the next commit, so that the friction of an increment is a function of its end
+    from these stick points, and a contact that starts from where its node's straight path
+    from ``node_x`` met the surface, until the next commit, so that the friction of an increment is a function of its end
     positions alone (backward Euler in the load, as an implicit code's return mapping), not of
     the relaxation's fictitious path to them. Without ``node_x``: back to stick points updated
     at every evaluation (dynamics)."""
