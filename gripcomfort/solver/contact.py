@@ -899,7 +899,7 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                             e1[j] = _ref_x(node_x, node_v, dt, x_ref, tris[best, 1], j, f) - pa
                             e2[j] = _ref_x(node_x, node_v, dt, x_ref, tris[best, 2], j, f) - pa
                             d[j] = _ref_x(node_x, node_v, dt, x_ref, s, j, f) - pa
-                        if rep == 0:
+                        if rep == 0 and x_ref.shape[0] > 0:    # (per step: one step ago)
                             nrm[0] = e1[1] * e2[2] - e1[2] * e2[1]
                             nrm[1] = e1[2] * e2[0] - e1[0] * e2[2]
                             nrm[2] = e1[0] * e2[1] - e1[1] * e2[0]
@@ -1032,7 +1032,7 @@ def _cylinder_kernel(node_x, node_v, dt, node_f, sec, sec_k, mu, gap, a, a_ref, 
                 # (cylinder frame of then: axis point a_ref) met the lateral surface (ends: the
                 # reference position), moved into the tangent plane of the current contact point
                 f = 0.0
-                if face == 0:
+                if face == 0 and x_ref.shape[0] > 0:          # (per step: one step ago)
                     for j in range(3):
                         d[j] = _ref_x(node_x, node_v, dt, x_ref, s, j, 0.0) - a_ref[j]
                     sa0 = d[0] * dirn[0] + d[1] * dirn[1] + d[2] * dirn[2]

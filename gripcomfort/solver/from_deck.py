@@ -583,12 +583,15 @@ def _grasp_fire():
 # quasi-static decks: few large increments, halved where one does not converge within this
 # budget (solve_static adaptive). 5,000 steps were too few for the first increment of two
 # pre-grasp p5 cases (D60-p05-M9: residual 1.7e-3 at 5,000 steps, halved five times in vain);
-# with 8,000 they converge. With friction the count is a discretisation of the load path
-# (friction is measured from each increment's start, contact.commit_friction): on the 8 mm
-# matrix (untuned) 2 increments give a median contact force 0.952 of 16's (0.90-1.00) and
-# comfort within a median 0.016 of it, for 0.30 of its steps, which keeps the 5 mm matrix in
-# its time budget (README, "The grip depended on the load path").
-INCREMENTS = 2
+# with 8,000 they converge. With friction the count changes the answer (README, "The grip
+# depends on the load path"). Friction measured from each equilibrium (solve_static's
+# friction_from_equilibrium) removes that on the 8 mm matrix, where 2 increments then give a
+# median contact force 0.952 of 16's, but with it 3 of the first 39 cases of the 5 mm matrix
+# did not converge although their increments were halved (D50-p95-M7-index, D50-p95-M7-radial,
+# D40-p95-M7-middle: residual 0.34 / 0.97 / 0.005 after 8,000 steps), so the decks keep stick
+# points that move at every step, and 4 increments, until that is understood.
+FRICTION_FROM_EQUILIBRIUM = False
+INCREMENTS = 4
 INCREMENT_BUDGET = 8000
 # An increment frozen this long without converging is halved at once (integrate.Stall): in the
 # 5 mm matrix three increments froze and each used up the 8,000 steps (19,000 of the matrix's
@@ -624,7 +627,8 @@ def solve_deck(path, out_dir, dynamic=False, increments=INCREMENTS, tol=1e-3, ke
                                      max_steps=max_steps, progress=progress, remass_every=100,
                                      fire=_grasp_fire(), adaptive=True,
                                      max_steps_increment=INCREMENT_BUDGET,
-                                     stall_steps=STALL_STEPS)
+                                     stall_steps=STALL_STEPS,
+                                     friction_from_equilibrium=FRICTION_FROM_EQUILIBRIUM)
     run.wall_s = time.perf_counter() - t0
     materials = [m.name for m in builder.materials]
     paths = output.write_results(out_dir, model, run, mode="dynamic" if dynamic else "static",

@@ -570,7 +570,7 @@ class Stall:
 def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
                  max_steps_increment=None, state=None, fire=None, end_time=None,
                  check_every=10, history_every=50, progress=None, remass_every=0,
-                 adaptive=False, max_cuts=5, stall_steps=0):
+                 adaptive=False, max_cuts=5, stall_steps=0, friction_from_equilibrium=True):
     """Quasi-static driver: follow the load functions to `end_time` (default /RUN time) in
     `increments` equal load increments and relax each to equilibrium with FIRE on all
     generalised DOFs (free node DOFs and skeleton q).
@@ -599,6 +599,8 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
         counts the converged ones.
     stall_steps : > 0: an increment frozen without converging for this many steps (`Stall`)
         fails at once ("stalled") instead of using up its step budget.
+    friction_from_equilibrium : commit the stick points at each equilibrium (above); False:
+        they move at every relaxation step, as in dynamics (the path-dependent old way).
     """
     t_start = time.perf_counter()
     fire = fire or FireParams()
@@ -620,7 +622,8 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
     lam_prev = _load_levels(model, 0.0)   # load-function values at the last converged time
     dlam = np.zeros_like(lam_prev)        # their change over the last increment
     initialize(model, state, 0.0)
-    friction = model.contact is not None        # (state.contact: replaced on a cut's restore)
+    # (state.contact, not a local name: a cut's restore replaces it)
+    friction = model.contact is not None and friction_from_equilibrium
     if friction:
         from .contact import commit_friction
         commit_friction(state.contact, state.node_x)   # friction measured from equilibria

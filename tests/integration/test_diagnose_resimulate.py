@@ -7,11 +7,9 @@ instead of 0.6, four trials of the pressures of the sensed regions (SENSED) with
 are diagnosed with the candidates friction_object and fat_stiffness_scale. Expected: the physical
 cause names friction_object and the secant recalibration lands within 20 % of 0.45; every
 simulation sits in its own cached sub-directory, a second run solves nothing, and sensor
-averaging re-posts without solving. Measured (session 27, friction measured from each
-equilibrium, 2 increments): friction explains 96 % of the residual variance, fat stiffness 14 %;
-recalibrated 0.450, p2 RMSE 1.77 -> 0.41 kPa, the noise (RMSE 1.8 / 3.9 / 1.8 / 7.6 -> 0.4 /
-0.3 / 0.2 / 0.3 kPa over SENSED). (Session 21, stick points moved along the relaxation: 85 %
-against 39 %, recalibrated 0.451, p2 RMSE 10.1 -> 0.4 kPa. Session 10, the thick distal
+averaging re-posts without solving. Measured (session 21, sensors SENSED, the distal phalanges'
+thin dorsal bones): friction explains 85 % of the residual variance, fat stiffness 39 %;
+recalibrated 0.451 in 6 simulations, p2 RMSE 10.1 -> 0.4 kPa. (Session 10, the thick distal
 bones and sensors p2, p7, p9, p13: 82 % against 1 %, recalibrated 0.451. Session 8, with the
 3 mm pre-grasp posture and sensors p10, p13, p17, p18: 91 % against 0.5 %, recalibrated 0.463.
 Session 4, before the 8 mm distal phalanges had bodies of their own, with sensors p2, p12, p18:
@@ -64,7 +62,6 @@ START = "pregrasp"   # the hand wraps the handle (issue 8); from the flat start 
 # sensors (p2, p7, p9, p13, chosen with the thick distal bones) named friction but the secant
 # stopped at 0.59; session 8's (p10, p13, p17, p18) at 0.60.
 SENSED = ("p2_kpa", "p6_kpa", "p10_kpa", "p13_kpa")
-NOISE_KPA = 0.5
 
 
 def test_resimulate_names_friction_and_recalibrates_it(tmp_path):
@@ -78,7 +75,7 @@ def test_resimulate_names_friction_and_recalibrates_it(tmp_path):
     meas = pd.concat([truth[["subject", "hand", "torque_set", "diameter_mm", "thumb"] + loaded]]
                      * 4, ignore_index=True)
     for c in loaded:
-        meas[c] += rng.normal(0, NOISE_KPA, len(meas))
+        meas[c] += rng.normal(0, 0.5, len(meas))
     meas.to_csv(tmp_path / "measured.csv", index=False)
 
     out, js = tmp_path / "out", tmp_path / "d.json"
@@ -93,9 +90,7 @@ def test_resimulate_names_friction_and_recalibrates_it(tmp_path):
     assert phys["parameter"] == "friction_object", phys["ranking"]
     mu = TRUTH["friction_object"]
     assert abs(phys["recalibrated"] - mu) <= 0.2 * mu, phys
-    # p2's error falls to the measurement noise (its sd NOISE_KPA; 1.8 kPa before)
-    before, after = phys["rmse_before"]["p2_kpa"], phys["rmse_after"]["p2_kpa"]
-    assert after < NOISE_KPA and after < 0.5 * before, (before, after, phys["recalibrated"])
+    assert phys["rmse_after"]["p2_kpa"] < 0.2 * phys["rmse_before"]["p2_kpa"], phys
     assert "too few to validate" in (out / "diagnosis.md").read_text()
 
     # one cached sub-directory per override set; a second simulator solves nothing again
