@@ -26,7 +26,7 @@ def command(deck, out_dir, dynamic, increments, tol, max_steps, pressure_average
     result.vtu into --out (default: beside the deck)."""
     from pathlib import Path
 
-    from gripcomfort.solver.from_deck import solve_deck
+    from gripcomfort.solver.from_deck import INCREMENTS, solve_deck
 
     out = Path(out_dir) if out_dir else Path(deck).with_suffix("")
 
@@ -34,9 +34,8 @@ def command(deck, out_dir, dynamic, increments, tol, max_steps, pressure_average
         click.echo(f"  increment {k}/{n}: {steps} steps, residual {residual:.2e}, "
                    f"ke/ie {ke_ratio:.2e}", err=True)
 
-    kw = {} if increments is None else {"increments": increments}
-    run, summary = solve_deck(deck, out, dynamic=dynamic, tol=tol, **kw,
-                              max_steps=max_steps, pressure_average=pressure_average,
+    run, summary = solve_deck(deck, out, dynamic=dynamic, increments=increments or INCREMENTS,
+                              tol=tol, max_steps=max_steps, pressure_average=pressure_average,
                               progress=progress, exact_cylinder=not faceted)
     state = "converged" if summary["converged"] else f"FAILED: {summary['failure']}"
     click.echo(f"{deck}: {state}; {summary['steps']} steps, {summary['wall_s']:.2f} s, "

@@ -899,15 +899,16 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                             e1[j] = _ref_x(node_x, node_v, dt, x_ref, tris[best, 1], j, f) - pa
                             e2[j] = _ref_x(node_x, node_v, dt, x_ref, tris[best, 2], j, f) - pa
                             d[j] = _ref_x(node_x, node_v, dt, x_ref, s, j, f) - pa
-                        if rep == 0 and x_ref.shape[0] > 0:    # (per step: one step ago)
-                            nrm[0] = e1[1] * e2[2] - e1[2] * e2[1]
-                            nrm[1] = e1[2] * e2[0] - e1[0] * e2[2]
-                            nrm[2] = e1[0] * e2[1] - e1[1] * e2[0]
-                            area2 = np.sqrt(nrm[0] ** 2 + nrm[1] ** 2 + nrm[2] ** 2)
-                            if area2 > 0.0:       # (distance to touch: g - gap + pen0 >= 0)
-                                h0 = ((nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2]) / area2
-                                      - gap + pen0[i])
-                                f = _touch_fraction(h0, best_pen)
+                        if rep == 0:
+                            if x_ref.shape[0] > 0:     # (per step: one step ago, f = 0)
+                                nrm[0] = e1[1] * e2[2] - e1[2] * e2[1]
+                                nrm[1] = e1[2] * e2[0] - e1[0] * e2[2]
+                                nrm[2] = e1[0] * e2[1] - e1[1] * e2[0]
+                                area2 = np.sqrt(nrm[0] ** 2 + nrm[1] ** 2 + nrm[2] ** 2)
+                                if area2 > 0.0:   # (distance to touch: g - gap + pen0 >= 0)
+                                    h0 = ((nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2])
+                                          / area2 - gap + pen0[i])
+                                    f = _touch_fraction(h0, best_pen)
                             if f == 0.0:
                                 break
                     ok, v, u = _barycentric(e1, e2, d)
@@ -1164,10 +1165,10 @@ def commit_friction(cstate, node_x=None):
     """Commit the stick points found at the last evaluation. With ``node_x`` (the positions of
     an equilibrium, e.g. a converged load increment): every later evaluation measures friction
     from these stick points, and a contact that starts from where its node's straight path
-    from ``node_x`` met the surface, until the next commit, so that the friction of an increment is a function of its end
-    positions alone (backward Euler in the load, as an implicit code's return mapping), not of
-    the relaxation's fictitious path to them. Without ``node_x``: back to stick points updated
-    at every evaluation (dynamics)."""
+    from ``node_x`` met the surface, until the next commit, so that the friction of an
+    increment is a function of its end positions alone (backward Euler in the load, as an
+    implicit code's return mapping), not of the relaxation's fictitious path to them. Without
+    ``node_x``: back to stick points updated at every evaluation (dynamics)."""
     separate = node_x is not None
     for st in cstate.interfaces:
         st.commit(separate)
