@@ -35,8 +35,12 @@ that the force equals mu f_n (slip). Friction depends on positions only, not on 
 scales or resets velocities. Two ways to keep the history: in dynamics the stick points move at
 every evaluation ("before" is x - dt v, one step ago); a quasi-static driver commits them at
 each equilibrium (``commit_friction``) and every evaluation until the next starts from those
-("before" is the committed position), so that an increment's friction is a function of where
-it ends, not of the relaxation's fictitious motion on the way there.
+("before" is the committed position; a contact that starts keeps the stick point it first
+found until the next commit), so that an increment's friction is a function of where it ends,
+not of the relaxation's fictitious motion on the way there. Self contact (skin on skin) keeps
+moving its stick points at every evaluation even then: in a 5 mm hand's skin fold two nodes,
+each pressing on a face of the other's, never settled with committed stick points (residual
+0.3-0.9 after 8,000 steps).
 
 The force on the node goes into ``node_f``; the reaction -w_j F goes to the three main nodes
 (barycentric weights w), so a rigid main body gets it through the skeleton. The reaction on a
@@ -381,7 +385,8 @@ class Contact:
                                            stick_w=np.zeros((ns, 3)), fn=np.zeros(ns),
                                            pen=np.zeros(ns), tri=-np.ones(ns, np.int64),
                                            reaction=np.zeros(3),
-                                           pen0=np.full(ns, -1.0 if itf.variable_gap else 0.0)))
+                                           pen0=np.full(ns, -1.0 if itf.variable_gap else 0.0),
+                                           per_step=itf.self_contact))
         return ContactState(interfaces=states, node_fn=np.zeros(self.n_nodes),
                             node_pen=np.zeros(self.n_nodes), work=np.zeros((16, 3)))
 
@@ -420,6 +425,8 @@ class SurfaceState:
     pen0: np.ndarray
     stick_tri0: np.ndarray = None   # committed stick points (`commit_friction`); by default
     stick_w0: np.ndarray = None     # the trial arrays themselves: updated every evaluation
+    per_step: bool = False          # stick points move every evaluation even when committed
+                                    # (self contact: module docstring)
     steps_since_build: int = 0
     builds: int = 0
     max_penetration: float = 0.0
@@ -430,7 +437,7 @@ class SurfaceState:
             self.stick_tri0, self.stick_w0 = self.stick_tri, self.stick_w
 
     def commit(self, separate):
-        _commit(self, ("stick_tri", "stick_w"), separate)
+        _commit(self, ("stick_tri", "stick_w"), separate and not self.per_step)
 
 
 @dataclass
@@ -916,6 +923,12 @@ def _surface_kernel(node_x, node_v, dt, node_f, sec, sec_k, seg_k, tris, cand_st
                         sw[0] = 1.0 - u - v
                         sw[1] = v
                         sw[2] = u
+                if x_ref.shape[0] > 0:
+                    # committed: the start point found first holds until the next commit, so
+                    # that it does not follow the relaxation's path or a flip of `best`
+                    stick_tri0[i] = st
+                    for j in range(3):
+                        stick_w0[i, j] = sw[j]
             for j in range(3):
                 xs = (sw[0] * node_x[tris[st, 0], j] + sw[1] * node_x[tris[st, 1], j]
                       + sw[2] * node_x[tris[st, 2], j])
@@ -1047,6 +1060,10 @@ def _cylinder_kernel(node_x, node_v, dt, node_f, sec, sec_k, mu, gap, a, a_ref, 
                 dn = d[0] * n[0] + d[1] * n[1] + d[2] * n[2]
                 for j in range(3):
                     sl[j] = cp[j] + d[j] - dn * n[j]
+                if x_ref.shape[0] > 0:       # committed: held until the next commit
+                    stick_on0[i] = True
+                    for j in range(3):
+                        stick_local0[i, j] = sl[j]
             for j in range(3):
                 d[j] = node_x[s, j] - (a[j] + sl[j])
             dn = d[0] * n[0] + d[1] * n[1] + d[2] * n[2]
@@ -1097,6 +1114,9 @@ def _rebuild(itf, st, node_x):
     st.builds += 1
 
 
+_NO_REF = np.zeros((0, 3))
+
+
 def contact_forces_arrays(contact, cstate, node_x, node_f, t=0.0, node_v=None, dt=0.0):
     """Add the contact forces of every interface at positions ``node_x`` into ``node_f``;
     records per-node normal force and penetration in ``cstate``. ``node_v`` and ``dt`` (the
@@ -1139,7 +1159,8 @@ def contact_forces_arrays(contact, cstate, node_x, node_f, t=0.0, node_v=None, d
             node_x, node_v, dt, node_f, itf.sec, itf.sec_k, itf.seg_k, itf.tris, st.cand_start,
             st.cand_tri,
             itf.mu, itf.gap, itf.depth, itf.self_contact, itf.tri_start, itf.tri_index,
-            st.stick_tri, st.stick_w, st.stick_tri0, st.stick_w0, cstate.x_ref, st.fn, st.pen,
+            st.stick_tri, st.stick_w, st.stick_tri0, st.stick_w0,
+            _NO_REF if st.per_step else cstate.x_ref, st.fn, st.pen,
             st.tri, contact.node_area, cstate.node_fn, cstate.node_pen, st.reaction, cstate.work,
             st.pen0)
 

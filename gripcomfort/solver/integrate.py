@@ -595,12 +595,13 @@ def solve_static(model, increments=10, tol=1e-3, ke_tol=1e-4, max_steps=200_000,
         the stick points are committed at each equilibrium (`contact.commit_friction`), so an
         increment's friction depends on where it ends, not on the relaxation's motion, and the
         increment count is a discretisation of the load path (backward Euler) that converges
-        as it grows (README, "The grip depends on the load path"). RunResult.increments
+        as it grows (README, "The grip depended on the load path"). RunResult.increments
         counts the converged ones.
     stall_steps : > 0: an increment frozen without converging for this many steps (`Stall`)
         fails at once ("stalled") instead of using up its step budget.
-    friction_from_equilibrium : commit the stick points at each equilibrium (above); False:
-        they move at every relaxation step, as in dynamics (the path-dependent old way).
+    friction_from_equilibrium : commit the stick points at each equilibrium (above; self
+        contact keeps them per step, `contact`); False: they move at every relaxation step, as
+        in dynamics (the path-dependent old way).
     """
     t_start = time.perf_counter()
     fire = fire or FireParams()

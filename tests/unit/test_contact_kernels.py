@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from gripcomfort.solver.contact import (ContactBuilder, contact_forces_arrays, contact_pressure,
-                                        contact_stable_dt, segment_stiffness_solid,
+from gripcomfort.solver.contact import (ContactBuilder, commit_friction, contact_forces_arrays,
+                                        contact_pressure, contact_stable_dt, segment_stiffness_solid,
                                         segment_tets, tributary_area)
 
 
@@ -194,6 +194,46 @@ def test_coulomb_cap_and_stick_point():
     x[s, 2] = 0.1
     contact_forces_arrays(c, cs, x, f)
     assert cs.interfaces[0].stick_tri[0] == -1
+
+
+def _slide_forces(self_contact, committed):
+    """Forces on a node of the upper layer of a fold (as above), pushed 0.3 mm through the
+    lower layer and slid along x past the Coulomb cap and back, with friction mu = 0.5."""
+    P, tris = _plane(6, 10.0)
+    n = len(P)
+    upper = P.copy()
+    upper[:, 2] = 1.0
+    x = np.vstack([P, upper])
+    cb = ContactBuilder()
+    if self_contact:
+        cb.add_self(np.vstack([tris, tris[:, ::-1] + n]), stiffness=1.0, depth=0.6,
+                    friction=0.5)
+    else:
+        cb.add_surface(np.arange(n, 2 * n), tris, stiffness=1.0, friction=0.5)
+    c = cb.finalize(x)
+    cs = c.make_state()
+    if committed:
+        commit_friction(cs, x.copy())
+    k = n + 24
+    out = []
+    for dx in (0.0, 0.1, 0.3, 0.25):
+        x[k] = [dx, 0.0, -0.3]
+        f = np.zeros_like(x)
+        contact_forces_arrays(c, cs, x, f)
+        out.append(f[k].copy())
+    return np.array(out)
+
+
+def test_committed_friction_leaves_self_contact_per_step():
+    """Skin-on-skin (self) contact keeps stick points that move at every evaluation even when
+    a quasi-static driver commits friction (a fold's mutual contacts did not settle with
+    committed ones): the same forces with and without a commit. A surface interface slid the
+    same way differs once it has slipped (moving back 0.05 unloads a dragged spring, but not
+    one measured from the committed stick point)."""
+    assert _slide_forces(True, True) == pytest.approx(_slide_forces(True, False), abs=1e-15)
+    per_step, committed = _slide_forces(False, False), _slide_forces(False, True)
+    assert per_step[:3] == pytest.approx(committed[:3], abs=1e-15)
+    assert per_step[3, 0] == pytest.approx(-0.15 + 0.05) and committed[3, 0] == pytest.approx(-0.15)
 
 
 def test_cylinder_friction_cap():

@@ -162,16 +162,10 @@ def test_proportional_load_gives_the_same_answer_in_any_number_of_increments(mai
         assert np.abs(u - ends[-1]).max() < 0.01 * scale
 
 
-@pytest.mark.parametrize("main", ["plane", "cylinder"])
-def test_a_contact_that_starts_sticks_where_its_path_met_the_surface(main):
-    """Committed friction (`commit_friction`): a node that was 1 mm outside the surface at the
-    last equilibrium, x_ref = (0, 0, 1), and is now at x = (1, 0, -0.01), 0.01 mm in, started
-    its contact where the straight path between them crossed the surface, at x = 1 / 1.01 (the
-    plane z = 0; for the cylinder of radius 1e4 below it the same to 1e-4). With stiffness k
-    and mu = 1.5 the stick spring is stretched 1 - 1 / 1.01 = 0.0099 mm, below the slip bound
-    mu pen = 0.015 mm: the friction force is exactly -k 0.0099 along x and the normal force
-    k 0.01 (a stick point at x_ref's own projection would be 1 mm off and slip at mu k pen)."""
-    k, mu, R = 2e-3, 1.5, 1e4
+def _one_node(main, k, mu, R=1e4):
+    """One node at (0, 0, 1) above the plane z = 0 (``main`` "plane": two triangles of a fixed
+    body) or an exact cylinder of radius R touching z = 0 along x = 1 (axis along y), with
+    penalty stiffness k and friction mu; its model and state."""
     b = ModelBuilder()
     node = b.add_nodes(np.array([[0.0, 0.0, 1.0]]))
     b.add_node_mass(node, 1e-6)
@@ -184,7 +178,20 @@ def test_a_contact_that_starts_sticks_where_its_path_met_the_surface(main):
         b.contact.add_cylinder(node, point=[1.0, -5.0, -R], direction=[0, 1, 0], radius=R,
                                stiffness=k, friction=mu)
     model = b.finalize()
-    state = State(model)
+    return model, State(model)
+
+
+@pytest.mark.parametrize("main", ["plane", "cylinder"])
+def test_a_contact_that_starts_sticks_where_its_path_met_the_surface(main):
+    """Committed friction (`commit_friction`): a node that was 1 mm outside the surface at the
+    last equilibrium, x_ref = (0, 0, 1), and is now at x = (1, 0, -0.01), 0.01 mm in, started
+    its contact where the straight path between them crossed the surface, at x = 1 / 1.01 (the
+    plane z = 0; for the cylinder of radius 1e4 below it the same to 1e-4). With stiffness k
+    and mu = 1.5 the stick spring is stretched 1 - 1 / 1.01 = 0.0099 mm, below the slip bound
+    mu pen = 0.015 mm: the friction force is exactly -k 0.0099 along x and the normal force
+    k 0.01 (a stick point at x_ref's own projection would be 1 mm off and slip at mu k pen)."""
+    k, mu = 2e-3, 1.5
+    model, state = _one_node(main, k, mu)
     commit_friction(state.contact, state.node_x.copy())
     state.node_x[0] = [1.0, 0.0, -0.01]
     state.node_f[:] = 0.0
@@ -193,3 +200,36 @@ def test_a_contact_that_starts_sticks_where_its_path_met_the_surface(main):
     assert f[2] == pytest.approx(k * 0.01, rel=1e-3)
     assert f[0] == pytest.approx(-k * (1.0 - 1.0 / 1.01), rel=2e-3)
     assert abs(f[1]) < 1e-12
+
+
+@pytest.mark.parametrize("main", ["plane", "cylinder"])
+def test_a_started_contact_keeps_its_first_stick_point_until_the_next_commit(main):
+    """Committed friction: the stick point a contact found when it started holds for every
+    evaluation until the next commit, wherever the relaxation moves the node meanwhile. The
+    node of the test above (x_ref = (0, 0, 1)) first touches at x = (1, 0, -0.01): stick point
+    x = 1 / 1.01. Then it is at x = (1.5, 0, -0.01): with mu = 100 (slip bound mu pen = 1 mm)
+    the spring is stretched 1.5 - 1 / 1.01 = 0.50990 mm, the friction force exactly
+    -k 0.50990 along x. (Found anew from x_ref, the stick point would be at 1.5 / 1.01 and the
+    force -k 0.01485, 34 times smaller.) After a commit at x = (1.5, 0, -0.01) that force is
+    unchanged (the spring sticks). A node that leaves and touches again after a commit starts
+    afresh: from x_ref = (1.5, 0, 0.5) to (1, 0, -0.01) its path crosses at x = 1.5 - 0.5 x
+    0.5 / 0.51, so the force is +k 0.5 (1 - 0.5 / 0.51) = k 0.0098."""
+    k, mu = 2e-3, 100.0
+    model, state = _one_node(main, k, mu)
+
+    def force_at(x):
+        state.node_x[0] = x
+        state.node_f[:] = 0.0
+        contact_forces(model, state)
+        return state.node_f[0].copy()
+
+    commit_friction(state.contact, state.node_x.copy())
+    assert force_at([1.0, 0.0, -0.01])[0] == pytest.approx(-k * (1.0 - 1.0 / 1.01), rel=2e-3)
+    held = -k * (1.5 - 1.0 / 1.01)
+    assert force_at([1.5, 0.0, -0.01])[0] == pytest.approx(held, rel=1e-3)
+    commit_friction(state.contact, state.node_x.copy())
+    assert force_at([1.5, 0.0, -0.01])[0] == pytest.approx(held, rel=1e-3)
+    assert force_at([1.5, 0.0, 0.5])[0] == 0.0                 # out of contact
+    commit_friction(state.contact, state.node_x.copy())       # an equilibrium away from it
+    f = force_at([1.0, 0.0, -0.01])                            # touches again, from (1.5, 0.5)
+    assert f[0] == pytest.approx(k * 0.5 * (1.0 - 0.5 / 0.51), rel=2e-3)
