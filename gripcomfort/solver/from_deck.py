@@ -583,15 +583,13 @@ def _grasp_fire():
 # quasi-static decks: few large increments, halved where one does not converge within this
 # budget (solve_static adaptive). 5,000 steps were too few for the first increment of two
 # pre-grasp p5 cases (D60-p05-M9: residual 1.7e-3 at 5,000 steps, halved five times in vain);
-# with 8,000 they converge. With friction the count changes the answer (README, "The grip
-# depends on the load path"). Friction measured from each equilibrium (solve_static's
-# friction_from_equilibrium) removes that on the 8 mm matrix, where 2 increments then give a
-# median contact force 0.952 of 16's, but with it 3 of the first 39 cases of the 5 mm matrix
-# did not converge although their increments were halved (D50-p95-M7-index, D50-p95-M7-radial,
-# D40-p95-M7-middle: residual 0.34 / 0.97 / 0.005 after 8,000 steps), so the decks keep stick
-# points that move at every step, and 4 increments, until that is understood.
-FRICTION_FROM_EQUILIBRIUM = False
-INCREMENTS = 4
+# with 8,000 they converge. Friction is measured from each equilibrium (solve_static's
+# friction_from_equilibrium; README, "The grip depended on the load path"): with stick points
+# moved at every step the answer followed the increment count (8 mm matrix, median contact
+# force 56.9 / 69.3 / 94.0 N at 2 / 4 / 16 increments); measured from each equilibrium 2 and 16
+# give 53.9 and 55.6 N (per case 2 over 16: median 0.956) with 2 taking 0.26 of 16's steps.
+FRICTION_FROM_EQUILIBRIUM = True
+INCREMENTS = 2
 INCREMENT_BUDGET = 8000
 # An increment frozen this long without converging is halved at once (integrate.Stall): in the
 # 5 mm matrix three increments froze and each used up the 8,000 steps (19,000 of the matrix's

@@ -176,8 +176,11 @@ def test_contact_deck(tmp_path):
     fixed rigid plate (/RBODY of four nodes, /SURF/SEG facing -x) 0.2 mm away, /INTER/TYPE7
     skin nodes -> plate, friction 0.6; rollers on y = 0 and z = 0. Exact: the total normal
     contact force equals F and the mean contact pressure is 5 kPa. Node by node the pressure
-    scatters by up to 30 % here: the node-to-surface penalty gives every node the same
-    stiffness, so equal penetration means equal force, not force proportional to area."""
+    scatters by up to 45 % here: the node-to-surface penalty gives every node the same
+    stiffness, so equal penetration means equal force, not force proportional to area, and
+    friction holds the face's Poisson spread (up to 30 % when stick points moved at every
+    step of the relaxation, which let the face slip; friction is measured from each
+    equilibrium now, README "The grip depended on the load path")."""
     deck = tmp_path / "PLATE_0000.rad"
     right = write_deck(deck, True, skin=True)
     text = deck.read_text()
@@ -231,7 +234,7 @@ def test_contact_deck(tmp_path):
     area = np.divide(fn, res["node_contact_pressure"], out=np.zeros_like(fn), where=touching)
     assert area.sum() == pytest.approx(100.0, rel=1e-6)           # tributary areas tile the face
     assert fn.sum() / area.sum() * 1e6 == pytest.approx(5.0, rel=0.01)
-    assert np.all(np.abs(p[touching] / 5.0 - 1.0) < 0.35)
+    assert np.all(np.abs(p[touching] / 5.0 - 1.0) < 0.5)
     # the one interface's own arrays: the same forces (a rigid plate has no pressure surface)
     assert list(res["interface_names"]) == ["skin-plate"] and not res["interface_self"][0]
     np.testing.assert_array_equal(res["interface_node_force"][0], fn)
