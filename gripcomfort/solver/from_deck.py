@@ -583,12 +583,11 @@ def _grasp_fire():
 # quasi-static decks: few large increments, halved where one does not converge within this
 # budget (solve_static adaptive). 5,000 steps were too few for the first increment of two
 # pre-grasp p5 cases (D60-p05-M9: residual 1.7e-3 at 5,000 steps, halved five times in vain);
-# with 8,000 they converge. Friction is measured from each equilibrium (solve_static's
+# with 8,000 they converge. Friction is measured from each equilibrium (solve_static's default
 # friction_from_equilibrium; README, "The grip depended on the load path"): with stick points
 # moved at every step the answer followed the increment count (8 mm matrix, median contact
 # force 56.9 / 69.3 / 94.0 N at 2 / 4 / 16 increments); measured from each equilibrium 2 and 16
 # give 53.9 and 55.6 N (per case 2 over 16: median 0.956) with 2 taking 0.26 of 16's steps.
-FRICTION_FROM_EQUILIBRIUM = True
 INCREMENTS = 2
 INCREMENT_BUDGET = 8000
 # An increment frozen this long without converging is halved at once (integrate.Stall): in the
@@ -625,8 +624,7 @@ def solve_deck(path, out_dir, dynamic=False, increments=INCREMENTS, tol=1e-3, ke
                                      max_steps=max_steps, progress=progress, remass_every=100,
                                      fire=_grasp_fire(), adaptive=True,
                                      max_steps_increment=INCREMENT_BUDGET,
-                                     stall_steps=STALL_STEPS,
-                                     friction_from_equilibrium=FRICTION_FROM_EQUILIBRIUM)
+                                     stall_steps=STALL_STEPS)
     run.wall_s = time.perf_counter() - t0
     materials = [m.name for m in builder.materials]
     paths = output.write_results(out_dir, model, run, mode="dynamic" if dynamic else "static",
