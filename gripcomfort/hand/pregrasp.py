@@ -76,6 +76,12 @@ LOAD_CM_Y_DEG = 15.0
 # round a 40 mm handle the index to ring PIPs stopped at 80 with their middle phalanges
 # 5-10 mm off it (anatomical 100).
 CAPS = {"mcp": 60.0, "pip": 95.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60.0}
+# The rest search flexes the thumb MCP past its cap, to the anatomical 60, only where no posture
+# within the cap reaches the position. The p5 hand's thumb round a 60 mm handle (5 mm mesh) came
+# to u 0.37 at best over the middle finger (needs < 0.25): its CM at the joint's 60 deg, MCP at
+# 45, IP stopped by the gap; further adduction drives the thenar into the handle. At MCP 60 it
+# reaches u 0.02, both phalanges 1.1-1.2 mm off the handle.
+THUMB_MCP_REACH = 60.0
 MIN_VOLUME_RATIO = 0.01  # the untangling aims at this share of each element's rest volume
 RATE_DROP = 100.0      # one this much stiffer (`tet_rates`) than the flat mesh's median too
 RATE_NEEDLE = 1.0e4    # and one this much even if it leaves a skin node on the membrane alone
@@ -327,8 +333,9 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
     limit), MCP and IP closed the same way against the cylinder, the posed fingers and the palm.
     Of the postures that stay clear:
 
-    - search "rest": the ones whose tip lies nearest the range across the fingers that
-      `post.sanity` names the position (its u nearest `THUMB_U`), then the one whose distal
+    - search "rest" (the MCP also flexed on to `THUMB_MCP_REACH`): the ones whose tip lies
+      nearest the range across the fingers that `post.sanity` names the position (its u
+      nearest `THUMB_U`), then those within the MCP's cap, then the one whose distal
       and proximal phalanges both lie nearest the gap (the larger of their two misses, the
       pad's from the object, fingers and palm, the proximal phalanx's from the object: the
       torque estimate loads both);
@@ -439,17 +446,26 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
         if (to_fingers(pose_of(metacarpal, trial), 2 * TOUCH_MM).min() < TOUCH_MM
                 or to_all(pose_of(phalanges, trial), 2 * TOUCH_MM).min() < TOUCH_MM):
             continue
+        if search == "rest":
+            reach = [CAPS["thumb_mcp"], THUMB_MCP_REACH]
+            for mcp_cap in reach:
+                t = dict(trial)
+                stopped = close(t, "thumb_mcp", phalanges, mcp_cap, to_all)
+                close(t, "thumb_ip", tip, CAPS["thumb_ip"], to_all)
+                u = u_of(t)
+                pad = abs(to_all(pose_of(tip, t)).min() - gap_mm)
+                seat = max(pad, abs(to_object(pose_of(proximal, t)).min() - gap_mm))
+                found.append(((max(lo - u, u - hi, 0.0), mcp_cap != reach[0], seat),
+                              len(found), t))
+                if stopped:     # the gap, not the cap, stopped the MCP: flexing on is the same
+                    break
+            continue
         for j, nodes in flexed.items():
             close(trial, j, nodes, CAPS[j], to_all)
         pad = abs(to_all(pose_of(tip, trial)).min() - gap_mm)
-        if search == "rest":
-            u = u_of(trial)
-            seat = max(pad, abs(to_object(pose_of(proximal, trial)).min() - gap_mm))
-            score = (max(lo - u, u - hi, 0.0), seat)
-        else:
-            u, touched = loaded(trial)
-            miss = max(lo - u, u - hi, 0.0)
-            score = (miss > 0, not touched, miss, abs(roll), pad)
+        u, touched = loaded(trial)
+        miss = max(lo - u, u - hi, 0.0)
+        score = (miss > 0, not touched, miss, abs(roll), pad)
         found.append((score, len(found), trial))
     if not found:
         raise ValueError("no thumb posture clears the object and the fingers")

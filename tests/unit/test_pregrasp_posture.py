@@ -203,3 +203,35 @@ def test_the_bundled_matrix_is_the_oblique_one_and_the_10_deg_one_is_kept():
     assert {(c.parameters["thumb_search"], c.parameters["thumb_cm_y_max_deg"],
              c.parameters["thumb_cm_direction"], c.parameters["thumb_tries"])
             for c in old} == {("rest", 40.0, "lift", 0)}
+
+
+def test_the_thumb_mcp_flexes_past_its_cap_only_where_the_position_needs_it(case, monkeypatch):
+    """The p5 hand at the paper's 5 mm mesh round the bundled matrix's 60 mm handle: within the
+    MCP's 45 deg cap the best 'middle' thumb stays nearer 'index_middle' (measured u = 0.37;
+    'middle' needs u < 0.25), flexed on toward the anatomical 60 it is over the middle finger
+    (measured u = 0.02, MCP 59 deg) with both phalanges within 1.5 mm of the handle (1.1, 1.2).
+    The p50 thumb of the 8 mm fixture reaches every position within the cap, so it stays there."""
+    from gripcomfort.post.sanity import THUMB_U, thumb_position
+
+    d = TABLE1["p5"]
+    hand = build_hand((d.palm_length, d.finger_length, d.breadth), 5.0)
+    placed = objects.place_for_grasp(objects.cylinder(60.0, mesh_size=5.0), hand, 60.0,
+                                     {"incline_deg": 30.0, "axial_shift_mm": 20.0},
+                                     seat_on_palm=True)
+    w = P.blend_weights(hand)
+    u, tip, proximal = _rest_thumb(hand, w, placed.cylinder, "middle", cm_y_max_deg=60.0)
+    assert thumb_position(u) == "middle" and u < 0.15, u
+    assert 0.0 < tip < 1.5 and 0.0 < proximal < 1.5, (tip, proximal)
+    angles = P.pregrasp_angles(hand, placed.cylinder, "middle", weights=w, cm_y_max_deg=60.0)
+    assert angles["thumb_mcp"] > P.CAPS["thumb_mcp"]
+    with monkeypatch.context() as m:
+        m.setattr(P, "THUMB_MCP_REACH", P.CAPS["thumb_mcp"])
+        u_capped = _rest_thumb(hand, w, placed.cylinder, "middle", cm_y_max_deg=60.0)[0]
+    assert thumb_position(u_capped) != "middle", u_capped
+
+    p50, obj = case[0], objects.place_for_grasp(objects.cylinder(60.0, mesh_size=8.0), case[0],
+                                                60.0, {"incline_deg": 30.0}, seat_on_palm=True)
+    w50 = P.blend_weights(p50)
+    for thumb in THUMB_U:
+        a = P.pregrasp_angles(p50, obj.cylinder, thumb, weights=w50, cm_y_max_deg=60.0)
+        assert a["thumb_mcp"] <= P.CAPS["thumb_mcp"], (thumb, a["thumb_mcp"])
