@@ -81,10 +81,17 @@ PARAMETERS = {
     # +0-25 % from 6 to 12 and up to 2x at 24; the peak pressure keeps rising by 10-30 % per
     # doubling (README "Status"). 6 until session 16: 14 of the 60 cases at 5 mm above 10 % of h.
     "contact_stfac": 12.0,
+    # Quasi-static load increments of a solve (solver.from_deck.INCREMENTS). Friction's stick
+    # points are committed at each increment's equilibrium, so this is how finely the closing
+    # path is resolved: D60-p05-M3-index's fingertip peaks at 5 mm are 326 / 321 kPa at 2, 280 /
+    # 309 at 8, 236 / 300 at 32 (3.7x the steps), 237 / 227 in physical time; at 32 the 60 mm
+    # cases peak below 300 kPa in 13 of 20 against 8 (README Status).
+    "increments": 2,
 }
 MAGNIFICATION_FROM_MM = 60.0   # torque_sets.toml estimate_diameter_mm
 FRACTIONS = ("moment_arm_fraction",)                         # 0 < value < 1
 ZERO_ALLOWED = ("friction_object", "friction_skin", "sensor_averaging_mm")
+AT_LEAST_ONE = ("increments",)                               # whole numbers >= 1
 SIGNED = ("thumb_swing_deg",)                                # any finite number
 RUN_ONLY = ("thumb_tries", "thumb_tip_tries")   # how a matrix is run, not what a deck holds
 FAT_MODELS = ("two_term_kpa", "printed")
@@ -336,8 +343,9 @@ def _check_parameters(params, fail):
         if default is None and value is None:
             continue
         if isinstance(default, int) and not isinstance(default, bool):
-            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
-                fail(f"{key}: expected a whole number >= 0, got {value!r}", key)
+            least = 1 if key in AT_LEAST_ONE else 0
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= least):
+                fail(f"{key}: expected a whole number >= {least}, got {value!r}", key)
             continue
         if isinstance(default, float) or default is None:
             if not _number(value):

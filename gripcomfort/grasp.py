@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from gripcomfort import __version__
-from gripcomfort.conditions import RUN_ONLY
+from gripcomfort.conditions import PARAMETERS, RUN_ONLY
 from gripcomfort.deck.model import Card, Deck, ElementBlock
 from gripcomfort.solver.materials import table3, table4
 from gripcomfort.units import kpa_to_gpa
@@ -273,6 +273,10 @@ def build_case(condition, hand, obj, torques):
                   f"{k} {v:.0f}" for k, v in sorted(hand.rest_angles.items()))),
               "overrides " + (", ".join(f"{k}={v}" for k, v in sorted(condition.overrides.items())
                                         if k not in RUN_ONLY) or "none")]
+    if int(p.get("increments", PARAMETERS["increments"])) != PARAMETERS["increments"]:
+        n = int(p["increments"])
+        header.append(f"quasi-static increments {n} (gripcomfort run solves with them; "
+                      f"gripcomfort solve needs --increments {n})")
     if float(p.get("thumb_swing_deg", 0.0)):     # the default leaves the header as it was
         header.append(f"thumb CM swing {float(p['thumb_swing_deg']):+g} deg (the matrix's "
                       "thumb_swing_deg and any tuning)")

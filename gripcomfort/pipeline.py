@@ -27,6 +27,7 @@ import pandas as pd
 
 from gripcomfort import InputError, __version__
 from gripcomfort.anthropometry import TABLE1
+from gripcomfort.conditions import PARAMETERS
 from gripcomfort.io import write_json, write_text
 
 REGIONS = range(1, 24)
@@ -271,6 +272,7 @@ def case_payload(cond, files, dynamic=False):
     """Everything a worker needs to solve a case, as plain data: the deck files travel with it
     (a Dask worker need not see our disk) and the results come back the same way."""
     return {"case": cond.case_id, "deck_hash": deck_hash(files), "dynamic": bool(dynamic),
+            "increments": int(cond.parameters.get("increments", PARAMETERS["increments"])),
             "starter": (files.starter.name, files.starter.read_bytes()),
             "engine": (files.engine.name, files.engine.read_bytes()),
             "include": ((files.include.name, files.include.read_bytes())
@@ -318,7 +320,8 @@ def solve_payload(payload):
         try:
             from gripcomfort.solver.from_deck import solve_deck
 
-            _, summary = solve_deck(files.starter, case_dir, dynamic=payload["dynamic"])
+            _, summary = solve_deck(files.starter, case_dir, dynamic=payload["dynamic"],
+                                    increments=payload["increments"])
             row.update(converged=bool(summary["converged"]), failure=summary["failure"] or "",
                        steps=summary["steps"], wall_s=summary["wall_s"],
                        ke_ratio=summary["ke_ratio"], residual=summary["residual"],

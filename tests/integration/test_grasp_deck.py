@@ -39,8 +39,8 @@ def test_render_is_deterministic(rendered, tmp_path):
 
 def test_thumb_tries_leave_the_deck_and_a_tuning_is_in_its_header(rendered, tmp_path):
     """thumb_tries only says how the matrix is run: the deck (and so its hash, which decides
-    whether a case is solved again) is the same; a swing and a CM torque scale are written in
-    the header."""
+    whether a case is solved again) is the same; a swing, a CM torque scale and a non-default
+    count of increments are written in the header."""
     out, cases = rendered
     case = CASES[:1]
     m = Matrix.load(overrides={"mesh_size_mm": 8.0, "thumb_tries": 3})
@@ -53,6 +53,11 @@ def test_thumb_tries_leave_the_deck_and_a_tuning_is_in_its_header(rendered, tmp_
     m = Matrix.load(overrides={"mesh_size_mm": 8.0, "thumb_cm_torque_scale": 1.8})
     [(_, c)] = render_matrix(m, tmp_path / "scale", case)
     assert any("thumb CM torque scale 1.8" in h for h in read(c.starter).header)
+    # the solver's increments change the result, so a non-default count changes the deck's hash
+    assert not any("increments" in h for h in read(cases[0][1].starter).header)
+    m = Matrix.load(overrides={"mesh_size_mm": 8.0, "increments": 8})
+    [(_, e)] = render_matrix(m, tmp_path / "increments", case)
+    assert any("quasi-static increments 8" in h for h in read(e.starter).header)
 
 
 def test_case_deck_has_the_whole_model(rendered):

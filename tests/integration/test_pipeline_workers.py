@@ -107,3 +107,14 @@ def test_taking_over_a_stale_claim_removes_half_written_files(case):
     assert claim(files)
     assert not half.exists()
     release(files)
+
+
+def test_the_payload_solves_with_the_matrix_increments(case):
+    """A case is solved with its condition's `increments` (summary.json records the count;
+    the cube needs no halving), the default when the condition does not set it."""
+    cond, files = case
+    for n, params in ((3, dict(cond.parameters, increments=3)), (2, cond.parameters)):
+        c = Condition(60.0, "p50", "M1", "middle", parameters=params)
+        result = solve_payload(case_payload(c, files))
+        assert result["row"]["converged"], result["row"]["failure"]
+        assert json.loads(result["outputs"]["summary.json"])["increments"] == n

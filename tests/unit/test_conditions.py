@@ -101,7 +101,9 @@ def test_candidate_parameters_are_set_parameters_with_checks():
                        (("thumb_swing_deg", "up"), "finite number"),
                        (("thumb_tries", 1.5), "whole number"),
                        (("thumb_tries", -1), "whole number"),
-                       (("thumb_tries", True), "whole number")):
+                       (("thumb_tries", True), "whole number"),
+                       (("increments", 0), "whole number >= 1"),
+                       (("increments", 2.5), "whole number >= 1")):
         with pytest.raises(InputError, match=match):
             Matrix.load(overrides=dict([bad]))
 
@@ -118,3 +120,11 @@ def test_torque_magnification_per_mm_replaces_the_matrix_scale():
     assert got == {40.0: pytest.approx(2.0 * 1.4), 50.0: pytest.approx(2.0 * 1.2), 60.0: 2.0}
     assert by_d(Matrix.load(overrides={"torque_magnification_per_mm": 0})) == {
         40.0: 1.0, 50.0: 1.0, 60.0: 1.0}
+
+
+def test_the_increments_default_is_the_solvers():
+    from gripcomfort.conditions import PARAMETERS
+    from gripcomfort.solver.from_deck import INCREMENTS
+
+    assert PARAMETERS["increments"] == INCREMENTS
+    assert Matrix.load(overrides={"increments": 8}).parameters["increments"] == 8
