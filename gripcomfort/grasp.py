@@ -273,8 +273,8 @@ def build_case(condition, hand, obj, torques):
                   f"{k} {v:.0f}" for k, v in sorted(hand.rest_angles.items()))),
               "overrides " + (", ".join(f"{k}={v}" for k, v in sorted(condition.overrides.items())
                                         if k not in RUN_ONLY) or "none")]
-    if int(p.get("increments", PARAMETERS["increments"])) != PARAMETERS["increments"]:
-        n = int(p["increments"])
+    n = int(p.get("increments", PARAMETERS["increments"]))
+    if n != PARAMETERS["increments"]:
         header.append(f"quasi-static increments {n} (gripcomfort run solves with them; "
                       f"gripcomfort solve needs --increments {n})")
     if float(p.get("thumb_swing_deg", 0.0)):     # the default leaves the header as it was

@@ -446,27 +446,27 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
         if (to_fingers(pose_of(metacarpal, trial), 2 * TOUCH_MM).min() < TOUCH_MM
                 or to_all(pose_of(phalanges, trial), 2 * TOUCH_MM).min() < TOUCH_MM):
             continue
-        if search == "rest":
-            reach = [CAPS["thumb_mcp"], THUMB_MCP_REACH]
-            for mcp_cap in reach:
-                t = dict(trial)
-                stopped = close(t, "thumb_mcp", phalanges, mcp_cap, to_all)
-                close(t, "thumb_ip", tip, CAPS["thumb_ip"], to_all)
+        # the MCP closed to its cap, and for the rest search on to THUMB_MCP_REACH (from
+        # where the cap left it); then the IP, and each such posture scored
+        mcp_caps = (CAPS["thumb_mcp"],) + ((THUMB_MCP_REACH,) if search == "rest" else ())
+        mcp_only = trial
+        for mcp_cap in mcp_caps:
+            mcp_only = dict(mcp_only)
+            stopped = close(mcp_only, "thumb_mcp", phalanges, mcp_cap, to_all)
+            t = dict(mcp_only)
+            close(t, "thumb_ip", tip, CAPS["thumb_ip"], to_all)
+            pad = abs(to_all(pose_of(tip, t)).min() - gap_mm)
+            if search == "rest":
                 u = u_of(t)
-                pad = abs(to_all(pose_of(tip, t)).min() - gap_mm)
                 seat = max(pad, abs(to_object(pose_of(proximal, t)).min() - gap_mm))
-                found.append(((max(lo - u, u - hi, 0.0), mcp_cap != reach[0], seat),
-                              len(found), t))
-                if stopped:     # the gap, not the cap, stopped the MCP: flexing on is the same
-                    break
-            continue
-        for j, nodes in flexed.items():
-            close(trial, j, nodes, CAPS[j], to_all)
-        pad = abs(to_all(pose_of(tip, trial)).min() - gap_mm)
-        u, touched = loaded(trial)
-        miss = max(lo - u, u - hi, 0.0)
-        score = (miss > 0, not touched, miss, abs(roll), pad)
-        found.append((score, len(found), trial))
+                score = (max(lo - u, u - hi, 0.0), mcp_cap != mcp_caps[0], seat)
+            else:
+                u, touched = loaded(t)
+                miss = max(lo - u, u - hi, 0.0)
+                score = (miss > 0, not touched, miss, abs(roll), pad)
+            found.append((score, len(found), t))
+            if stopped:     # the gap, not the cap, stopped the MCP: flexing on is the same
+                break
     if not found:
         raise ValueError("no thumb posture clears the object and the fingers")
     return [trial for _, _, trial in sorted(found)]
