@@ -82,6 +82,15 @@ CAPS = {"mcp": 60.0, "pip": 95.0, "dip": 60.0, "thumb_mcp": 45.0, "thumb_ip": 60
 # 45, IP stopped by the gap; further adduction drives the thenar into the handle. At MCP 60 it
 # reaches u 0.02, both phalanges 1.1-1.2 mm off the handle.
 THUMB_MCP_REACH = 60.0
+# Rest postures whose phalanges both lie within SEAT_TOL_MM of the gap are equally seated (one
+# closing step moves the thumb tip 0.5-1 mm): of those the search takes the one whose pad (region
+# 1) has the most skin within PAD_NEAR_MM beyond the gap, the pad lying along the handle rather
+# than its tip end. By seat alone the p5 hand's radial thumb round a 60 mm handle rested curled
+# at 5 mm (IP 53 deg, 61 mm2 of pad near) but nearly straight at 3, 4 and 6 mm (IP 7-24 deg);
+# loaded, its pad carried 16 N on 82 mm2 and peaked at 559 kPa (345-366 at 3, 4, 6 mm).
+SEAT_TOL_MM = 0.5
+PAD_NEAR_MM = 1.0
+THUMB_PAD_REGION = 1
 MIN_VOLUME_RATIO = 0.01  # the untangling aims at this share of each element's rest volume
 RATE_DROP = 100.0      # one this much stiffer (`tet_rates`) than the flat mesh's median too
 RATE_NEEDLE = 1.0e4    # and one this much even if it leaves a skin node on the membrane alone
@@ -335,10 +344,11 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
 
     - search "rest" (the MCP also flexed on to `THUMB_MCP_REACH`): the ones whose tip lies
       nearest the range across the fingers that `post.sanity` names the position (its u
-      nearest `THUMB_U`), then those within the MCP's cap, then the one whose distal
-      and proximal phalanges both lie nearest the gap (the larger of their two misses, the
-      pad's from the object, fingers and palm, the proximal phalanx's from the object: the
-      torque estimate loads both);
+      nearest `THUMB_U`), then those within the MCP's cap, then those whose distal and
+      proximal phalanges both lie within `SEAT_TOL_MM` of the gap (the larger of their two
+      misses, the pad's from the object, fingers and palm, the proximal phalanx's from the
+      object: the torque estimate loads both), of those the one with the most pad skin near the
+      object (`PAD_NEAR_MM`), then the nearest the gap;
     - search "loaded" (metacarpal rolls `THUMB_GRID_ROLL` searched too): judged at the posture
       the torques drive it to (`LOAD_CM_Y_DEG`): the ones whose u there is in range, of those
       the ones that get there by touching something (a thumb that touches nothing swings on
@@ -409,6 +419,12 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
     flexed = {"thumb_mcp": phalanges, "thumb_ip": tip}     # the skin each thumb flexion moves
     tris = np.asarray(model.skin_tris)
     region = np.asarray(model.skin_region)
+    pad = np.unique(tris[region == THUMB_PAD_REGION])
+    x0 = model.node_x
+    tri_area = 0.5 * np.linalg.norm(np.cross(x0[tris[:, 1]] - x0[tris[:, 0]],
+                                             x0[tris[:, 2]] - x0[tris[:, 0]]), axis=1)
+    pad_area = np.bincount(tris.ravel(), np.repeat(tri_area / 3.0, 3),
+                           minlength=len(x0))[pad]      # tributary skin area, flat hand
 
     def to_fingers(x, within=np.inf):
         return np.minimum(to_object(x), tree.query(x, distance_upper_bound=within)[0])
@@ -455,15 +471,17 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
             stopped = close(mcp_only, "thumb_mcp", phalanges, mcp_cap, to_all)
             t = dict(mcp_only)
             close(t, "thumb_ip", tip, CAPS["thumb_ip"], to_all)
-            pad = abs(to_all(pose_of(tip, t)).min() - gap_mm)
+            pad_gap = abs(to_all(pose_of(tip, t)).min() - gap_mm)
             if search == "rest":
                 u = u_of(t)
-                seat = max(pad, abs(to_object(pose_of(proximal, t)).min() - gap_mm))
-                score = (max(lo - u, u - hi, 0.0), mcp_cap != mcp_caps[0], seat)
+                seat = max(pad_gap, abs(to_object(pose_of(proximal, t)).min() - gap_mm))
+                near = pad_area[to_object(pose_of(pad, t)) < gap_mm + PAD_NEAR_MM].sum()
+                score = (max(lo - u, u - hi, 0.0), mcp_cap != mcp_caps[0], seat > SEAT_TOL_MM,
+                         -near, seat)
             else:
                 u, touched = loaded(t)
                 miss = max(lo - u, u - hi, 0.0)
-                score = (miss > 0, not touched, miss, abs(roll), pad)
+                score = (miss > 0, not touched, miss, abs(roll), pad_gap)
             found.append((score, len(found), t))
             if stopped:     # the gap, not the cap, stopped the MCP: flexing on is the same
                 break

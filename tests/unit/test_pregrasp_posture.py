@@ -205,7 +205,19 @@ def test_the_bundled_matrix_is_the_oblique_one_and_the_10_deg_one_is_kept():
             for c in old} == {("rest", 40.0, "lift", 0)}
 
 
-def test_the_thumb_mcp_flexes_past_its_cap_only_where_the_position_needs_it(case, monkeypatch):
+@pytest.fixture(scope="module")
+def p5_placed():
+    """The p5 hand at the paper's 5 mm mesh, the bundled matrix's 60 mm handle placed in it."""
+    d = TABLE1["p5"]
+    hand = build_hand((d.palm_length, d.finger_length, d.breadth), 5.0)
+    placed = objects.place_for_grasp(objects.cylinder(60.0, mesh_size=5.0), hand, 60.0,
+                                     {"incline_deg": 30.0, "axial_shift_mm": 20.0},
+                                     seat_on_palm=True)
+    return hand, P.blend_weights(hand), placed.cylinder
+
+
+def test_the_thumb_mcp_flexes_past_its_cap_only_where_the_position_needs_it(case, p5_placed,
+                                                                           monkeypatch):
     """The p5 hand at the paper's 5 mm mesh round the bundled matrix's 60 mm handle: within the
     MCP's 45 deg cap the best 'middle' thumb stays nearer 'index_middle' (measured u = 0.37;
     'middle' needs u < 0.25), flexed on toward the anatomical 60 it is over the middle finger
@@ -213,20 +225,15 @@ def test_the_thumb_mcp_flexes_past_its_cap_only_where_the_position_needs_it(case
     The p50 thumb of the 8 mm fixture reaches every position within the cap, so it stays there."""
     from gripcomfort.post.sanity import THUMB_U, thumb_position
 
-    d = TABLE1["p5"]
-    hand = build_hand((d.palm_length, d.finger_length, d.breadth), 5.0)
-    placed = objects.place_for_grasp(objects.cylinder(60.0, mesh_size=5.0), hand, 60.0,
-                                     {"incline_deg": 30.0, "axial_shift_mm": 20.0},
-                                     seat_on_palm=True)
-    w = P.blend_weights(hand)
-    u, tip, proximal = _rest_thumb(hand, w, placed.cylinder, "middle", cm_y_max_deg=60.0)
+    hand, w, cylinder = p5_placed
+    u, tip, proximal = _rest_thumb(hand, w, cylinder, "middle", cm_y_max_deg=60.0)
     assert thumb_position(u) == "middle" and u < 0.15, u
     assert 0.0 < tip < 1.5 and 0.0 < proximal < 1.5, (tip, proximal)
-    angles = P.pregrasp_angles(hand, placed.cylinder, "middle", weights=w, cm_y_max_deg=60.0)
+    angles = P.pregrasp_angles(hand, cylinder, "middle", weights=w, cm_y_max_deg=60.0)
     assert angles["thumb_mcp"] > P.CAPS["thumb_mcp"]
     with monkeypatch.context() as m:
         m.setattr(P, "THUMB_MCP_REACH", P.CAPS["thumb_mcp"])
-        u_capped = _rest_thumb(hand, w, placed.cylinder, "middle", cm_y_max_deg=60.0)[0]
+        u_capped = _rest_thumb(hand, w, cylinder, "middle", cm_y_max_deg=60.0)[0]
     assert thumb_position(u_capped) != "middle", u_capped
 
     p50, obj = case[0], objects.place_for_grasp(objects.cylinder(60.0, mesh_size=8.0), case[0],
@@ -235,3 +242,36 @@ def test_the_thumb_mcp_flexes_past_its_cap_only_where_the_position_needs_it(case
     for thumb in THUMB_U:
         a = P.pregrasp_angles(p50, obj.cylinder, thumb, weights=w50, cm_y_max_deg=60.0)
         assert a["thumb_mcp"] <= P.CAPS["thumb_mcp"], (thumb, a["thumb_mcp"])
+
+
+def _pad_near(hand, w, cylinder, angles, near=P.GAP_MM + P.PAD_NEAR_MM):
+    """Skin area (mm2, flat hand) of the thumb pad (region 1) within `near` of the cylinder."""
+    from gripcomfort.hand.posture import bone_transforms, linear_blend
+    from gripcomfort.post.regions import triangle_areas
+
+    R, t = bone_transforms(hand.joints, hand.bones, angles)
+    x = linear_blend(hand.node_x, w, hand.bones, R, t)
+    tris, reg = np.asarray(hand.skin_tris), np.asarray(hand.skin_region)
+    area = np.bincount(tris.ravel(), np.repeat(triangle_areas(hand.node_x, tris) / 3.0, 3),
+                       minlength=len(x))
+    pad = np.unique(tris[reg == P.THUMB_PAD_REGION])
+    return area[pad][P.cylinder_clearance(x[pad], cylinder) < near].sum()
+
+
+def test_the_seated_thumb_lays_its_pad_along_the_handle(p5_placed, monkeypatch):
+    """The p5 hand (5 mm) with its thumb radial round the bundled 60 mm handle. Many rest
+    postures seat both phalanges within 0.3 mm of the 1 mm gap. By seat alone the search took
+    a curled thumb (measured: IP 53 deg, 61 mm2 of pad within 2 mm of the handle; loaded, the
+    pad peaked at 559 kPa); among the seated ones it now takes the one whose pad lies along the
+    handle (measured: IP 5 deg, 120 mm2; 396 kPa), as the 3, 4 and 6 mm meshes' searches did by
+    seat alone (IP 7-24 deg)."""
+    hand, w, cylinder = p5_placed
+    angles = P.pregrasp_angles(hand, cylinder, "radial", weights=w, cm_y_max_deg=60.0)
+    assert angles["thumb_ip"] < 15.0, angles
+    along = _pad_near(hand, w, cylinder, angles)
+    assert along > 100.0, along
+    with monkeypatch.context() as m:
+        m.setattr(P, "PAD_NEAR_MM", -np.inf)      # no pad skin counts: seat alone decides
+        curled = P.pregrasp_angles(hand, cylinder, "radial", weights=w, cm_y_max_deg=60.0)
+    assert curled["thumb_ip"] > 40.0, curled
+    assert _pad_near(hand, w, cylinder, curled) < 0.6 * along
