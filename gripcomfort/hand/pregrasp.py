@@ -359,6 +359,7 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
 
     from gripcomfort.hand.posture import _angle_keys
     from gripcomfort.post.sanity import THUMB_U, thumb_u
+    from gripcomfort.solver.contact import tributary_area
 
     if thumb not in THUMB_POSITIONS:
         raise ValueError(f"thumb position {thumb!r}: expected one of {', '.join(THUMB_POSITIONS)}")
@@ -420,11 +421,7 @@ def pregrasp_candidates(model, cylinder, thumb, gap_mm=GAP_MM, weights=None, sea
     tris = np.asarray(model.skin_tris)
     region = np.asarray(model.skin_region)
     pad = np.unique(tris[region == THUMB_PAD_REGION])
-    x0 = model.node_x
-    tri_area = 0.5 * np.linalg.norm(np.cross(x0[tris[:, 1]] - x0[tris[:, 0]],
-                                             x0[tris[:, 2]] - x0[tris[:, 0]]), axis=1)
-    pad_area = np.bincount(tris.ravel(), np.repeat(tri_area / 3.0, 3),
-                           minlength=len(x0))[pad]      # tributary skin area, flat hand
+    pad_area = tributary_area(model.node_x, tris)[pad]      # skin area per node, flat hand
 
     def to_fingers(x, within=np.inf):
         return np.minimum(to_object(x), tree.query(x, distance_upper_bound=within)[0])

@@ -247,13 +247,12 @@ def test_the_thumb_mcp_flexes_past_its_cap_only_where_the_position_needs_it(case
 def _pad_near(hand, w, cylinder, angles, near=P.GAP_MM + P.PAD_NEAR_MM):
     """Skin area (mm2, flat hand) of the thumb pad (region 1) within `near` of the cylinder."""
     from gripcomfort.hand.posture import bone_transforms, linear_blend
-    from gripcomfort.post.regions import triangle_areas
+    from gripcomfort.solver.contact import tributary_area
 
     R, t = bone_transforms(hand.joints, hand.bones, angles)
     x = linear_blend(hand.node_x, w, hand.bones, R, t)
     tris, reg = np.asarray(hand.skin_tris), np.asarray(hand.skin_region)
-    area = np.bincount(tris.ravel(), np.repeat(triangle_areas(hand.node_x, tris) / 3.0, 3),
-                       minlength=len(x))
+    area = tributary_area(hand.node_x, tris)
     pad = np.unique(tris[reg == P.THUMB_PAD_REGION])
     return area[pad][P.cylinder_clearance(x[pad], cylinder) < near].sum()
 
