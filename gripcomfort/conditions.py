@@ -87,6 +87,12 @@ PARAMETERS = {
     # 309 at 8, 236 / 300 at 32 (3.7x the steps), 237 / 227 in physical time; at 32 the 60 mm
     # cases peak below 300 kPa in 13 of 20 against 8 (README Status).
     "increments": 2,
+    # The fat's linear tets: "averaged" (the averaged nodal-pressure tet, solver.elements;
+    # gripcomfort solve --pressure-average) or "plain" (one pressure per element). On the hand's
+    # stuffed mesh plain tets lock at the fat's nu = 0.48: a Hertz sphere's peak comes out
+    # 1.3-2x the exact one, averaged within 12 % (tests/verification/test_hertz_sphere_stuffed.py).
+    # "plain" until 2026-12-25.
+    "fat_tets": "averaged",
 }
 MAGNIFICATION_FROM_MM = 60.0   # torque_sets.toml estimate_diameter_mm
 FRACTIONS = ("moment_arm_fraction",)                         # 0 < value < 1
@@ -98,9 +104,10 @@ FAT_MODELS = ("two_term_kpa", "printed")
 START_POSTURES = ("flat", "pregrasp")
 THUMB_SEARCHES = ("rest", "loaded")   # how hand/pregrasp.py places the thumb
 THUMB_CM_DIRECTIONS = ("press", "lift")   # the sign of the thumb CM moment's palmar part
+FAT_TETS = ("plain", "averaged")
 OBJECT_SUPPORTS = ("fixed", "held")    # what holds a rigid object (gripcomfort.grasp)
 CHOICES = {"start_posture": START_POSTURES, "thumb_search": THUMB_SEARCHES,
-           "thumb_cm_direction": THUMB_CM_DIRECTIONS,
+           "thumb_cm_direction": THUMB_CM_DIRECTIONS, "fat_tets": FAT_TETS,
            "fat_model": FAT_MODELS, "object_support": OBJECT_SUPPORTS}
 MAX_TOML_BYTES = 2**20  # matrix and model files are a few kB
 MAX_CASES = 100_000  # cases one matrix may cross (the paper's has 60)

@@ -277,6 +277,9 @@ def build_case(condition, hand, obj, torques):
     if n != PARAMETERS["increments"]:
         header.append(f"quasi-static increments {n} (gripcomfort run solves with them; "
                       f"gripcomfort solve needs --increments {n})")
+    tets = p.get("fat_tets", PARAMETERS["fat_tets"])
+    header.append(f"fat tets {tets}" + (" (gripcomfort run solves with them; gripcomfort solve "
+                                        "needs --pressure-average)" if tets == "averaged" else ""))
     if float(p.get("thumb_swing_deg", 0.0)):     # the default leaves the header as it was
         header.append(f"thumb CM swing {float(p['thumb_swing_deg']):+g} deg (the matrix's "
                       "thumb_swing_deg and any tuning)")

@@ -273,6 +273,8 @@ def case_payload(cond, files, dynamic=False):
     (a Dask worker need not see our disk) and the results come back the same way."""
     return {"case": cond.case_id, "deck_hash": deck_hash(files), "dynamic": bool(dynamic),
             "increments": int(cond.parameters.get("increments", PARAMETERS["increments"])),
+            "pressure_average": (cond.parameters.get("fat_tets", PARAMETERS["fat_tets"])
+                                 == "averaged"),
             "starter": (files.starter.name, files.starter.read_bytes()),
             "engine": (files.engine.name, files.engine.read_bytes()),
             "include": ((files.include.name, files.include.read_bytes())
@@ -321,7 +323,8 @@ def solve_payload(payload):
             from gripcomfort.solver.from_deck import solve_deck
 
             _, summary = solve_deck(files.starter, case_dir, dynamic=payload["dynamic"],
-                                    increments=payload["increments"])
+                                    increments=payload["increments"],
+                                    pressure_average=payload.get("pressure_average", False))
             row.update(converged=bool(summary["converged"]), failure=summary["failure"] or "",
                        steps=summary["steps"], wall_s=summary["wall_s"],
                        ke_ratio=summary["ke_ratio"], residual=summary["residual"],

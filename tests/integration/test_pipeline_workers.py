@@ -118,3 +118,14 @@ def test_the_payload_solves_with_the_matrix_increments(case):
         result = solve_payload(case_payload(c, files))
         assert result["row"]["converged"], result["row"]["failure"]
         assert json.loads(result["outputs"]["summary.json"])["increments"] == n
+
+
+def test_the_payload_solves_with_the_matrix_fat_tets(case):
+    """A case is solved with its condition's `fat_tets`: "averaged" (the default) with the
+    averaged nodal-pressure tet (summary.json says so), "plain" without it."""
+    cond, files = case
+    for want, params in ((True, cond.parameters), (False, dict(cond.parameters, fat_tets="plain"))):
+        c = Condition(60.0, "p50", "M1", "middle", parameters=params)
+        result = solve_payload(case_payload(c, files))
+        assert result["row"]["converged"], result["row"]["failure"]
+        assert json.loads(result["outputs"]["summary.json"])["pressure_average"] is want

@@ -103,7 +103,8 @@ def test_candidate_parameters_are_set_parameters_with_checks():
                        (("thumb_tries", -1), "whole number"),
                        (("thumb_tries", True), "whole number"),
                        (("increments", 0), "whole number >= 1"),
-                       (("increments", 2.5), "whole number >= 1")):
+                       (("increments", 2.5), "whole number >= 1"),
+                       (("fat_tets", "quadratic"), "expected one of plain, averaged")):
         with pytest.raises(InputError, match=match):
             Matrix.load(overrides=dict([bad]))
 
