@@ -324,7 +324,7 @@ def solve_payload(payload):
 
             _, summary = solve_deck(files.starter, case_dir, dynamic=payload["dynamic"],
                                     increments=payload["increments"],
-                                    pressure_average=payload.get("pressure_average", False))
+                                    pressure_average=payload["pressure_average"])
             row.update(converged=bool(summary["converged"]), failure=summary["failure"] or "",
                        steps=summary["steps"], wall_s=summary["wall_s"],
                        ke_ratio=summary["ke_ratio"], residual=summary["residual"],
