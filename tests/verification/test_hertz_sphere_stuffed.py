@@ -68,7 +68,7 @@ def test_stuffed_sphere_of_fat_needs_the_averaged_pressure_tet():
     mu, alpha, _ = mats.table4("two_term_kpa")
     nu = 0.48
     fat = mats.ogden(0.9e-6, mu, alpha, nu=nu)
-    e_star = 2 * 0.5 * np.sum(mu * alpha) * (1 + nu) / (1 - nu**2)
+    e_star = 2 * fat.shear_modulus * (1 + nu) / (1 - nu**2)   # small-strain E = 2 mu0 (1 + nu)
     plain = sphere_on_flat(2.0, fat, e_star)
     averaged = sphere_on_flat(2.0, fat, e_star, pressure_average=True)
     print(f"stuffed sphere of fat, peak / Hertz p0: plain {plain:.2f}, averaged {averaged:.2f}")
