@@ -429,9 +429,15 @@ class TorqueSet:
     assumed: str
 
     def region_forces_n(self):
-        """Normal force per region (N) from the shares; they sum to total_force_n."""
+        """Normal force per region (N) from the shares; they sum to total_force_n.
+
+        The palm takes `palm_share` of the total, and the digits the rest: `thumb_share` of that
+        to the thumb, the remainder to the fingers. The sources' thumb shares are shares of the
+        five digits' force (their grips measured no palm), so they apply to the digits' part.
+        """
         F = self.total_force_n
-        f_thumb, f_palm = F * self.thumb_share, F * self.palm_share
+        f_palm = F * self.palm_share
+        f_thumb = (F - f_palm) * self.thumb_share
         f_fingers = F - f_thumb - f_palm
         shares = _normalised(self.finger_shares, FINGERS, f"set {self.id} fingers")
         split = _normalised(self.phalanx_split, ("distal", "middle", "proximal"),
@@ -545,9 +551,10 @@ def _torque_sets(path, text, doc):
                 thumb_split=dict(get("thumb_split")), palm_split=dict(get("palm_split")),
                 areas_mm2=areas, reference_hand=doc["reference_hand"],
                 source=s["source"].strip(), assumed=s.get("assumed", "").strip())
-            if not (ts.total_force_n > 0 and ts.thumb_share >= 0 and ts.palm_share >= 0
-                    and ts.thumb_share + ts.palm_share < 1):
-                raise ValueError("need total_force_n > 0 and thumb_share + palm_share < 1")
+            if not (ts.total_force_n > 0 and 0 <= ts.thumb_share < 1
+                    and 0 <= ts.palm_share < 1):
+                raise ValueError("need total_force_n > 0, 0 <= thumb_share < 1 and "
+                                 "0 <= palm_share < 1")
             if ts.hand not in TABLE1 or ts.reference_hand not in TABLE1:
                 raise ValueError(f"hand {ts.hand!r}: expected one of {', '.join(TABLE1)}")
             ts.region_forces_n()

@@ -105,6 +105,24 @@ def test_five_sets_tied_to_hands_with_physiological_pressures():
             assert np.abs(shares[i] - shares[j]).max() > 0.03
 
 
+def test_thumb_share_is_of_the_digits_force():
+    """The sources' thumb shares are of the five digits' force (their grips load no palm): with
+    M9's 65 N, palm 0.25 and thumb 0.38, the palm takes 16.25 N, the thumb 0.38 x 48.75 =
+    18.525 N (not 0.38 x 65 = 24.7) and the four fingers the other 30.225 N."""
+    s = load_torque_sets()["M9"]
+    f = s.region_forces_n()
+    palm = sum(f[r] for r in range(15, 24))
+    thumb = f[1] + f[2]
+    fingers = sum(f[r] for r in range(3, 15))
+    assert palm == pytest.approx(16.25)
+    assert thumb == pytest.approx(18.525)
+    assert fingers == pytest.approx(30.225)
+    for s in load_torque_sets().sets.values():
+        f = s.region_forces_n()
+        digits = s.total_force_n * (1 - s.palm_share)
+        assert (f[1] + f[2]) / digits == pytest.approx(s.thumb_share)
+
+
 def test_thumb_rule_turns_the_thumb_further_ulnar_from_radial_to_middle():
     chain = HandChain.from_dims("p50")
     f = 0.012                                       # kN
