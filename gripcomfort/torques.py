@@ -417,8 +417,8 @@ class TorqueSet:
     id: str
     hand: str
     total_force_n: float
-    thumb_share: float
-    palm_share: float
+    thumb_share: float      # of the five digits' force (the total less the palm's)
+    palm_share: float       # of the total
     finger_shares: dict     # index/middle/ring/little → share of the four-finger force
     phalanx_split: dict     # distal/middle/proximal → share of a finger's force
     thumb_split: dict       # distal/proximal
