@@ -10,7 +10,7 @@ handle and that the pre-grasp search closes the hand against, and the rigid shel
 for it. Expected: the same grip to within what a 0.03 mm different start gives: both
 converge, every distal phalanx touches, the thumb ends over the middle finger, and the total
 normal force, the peak and the ring fingertip's (region 9) mean agree within 3 %. (Measured
-2026-12-25: 29.14 / 28.95 N, 100.9 / 101.2 kPa, 43.19 / 43.24 kPa.)
+2026-12-25, session 39: 28.27 / 27.81 N, 107.7 / 107.9 kPa, 45.66 / 45.61 kPa.)
 
 Problem 2: an oval handle, 50 x 40 mm and 131 mm long, 32 facets round whose side triangles run
 its whole length (as CAD exports are), contacted facet by facet. Expected: it converges, every
