@@ -28,6 +28,7 @@ from gripcomfort.solver import integrate
 from gripcomfort.solver import materials as mats
 from gripcomfort.solver.contact import contact_pressure, tributary_area
 from gripcomfort.solver.model import ModelBuilder
+from gripcomfort.units import gpa_to_kpa
 
 HALF, H, D, E, NU, LATTICE = 16.0, 6.0, 0.15, 1e-3, 0.3, 2.0
 
@@ -57,21 +58,21 @@ def test_pressed_block_reports_the_uniform_pressure_at_every_node():
     b.fix(top, "z")
     b.fix(top[np.argmin(np.linalg.norm(X[top, :2], axis=1))], "xyz")
     bottom = surf[X[surf, 2] < 1e-6]
+    area = tributary_area(X, F)
     b.contact.add_pressure_surface(F)
     r_flat = 1e5
     b.contact.add_cylinder(bottom, [0, 0, -r_flat], [0, 1, 0], r_flat,
-                           stiffness=50.0 * E * tributary_area(X, F),
+                           stiffness=50.0 * E * area,
                            motion=([0, 0, 1], [[0, 0], [1, D]]))
     b.end_time = 1.0
     model = b.finalize(mass_scaling="uniform")
     run = integrate.solve_static(model, increments=4, tol=1e-5, ke_tol=1e-5)
     assert run.converged, run.failure
 
-    p_kpa = contact_pressure(model.contact, run.state.contact) * 1e6
+    p_kpa = gpa_to_kpa(contact_pressure(model.contact, run.state.contact))
     inner = bottom[(np.abs(X[bottom, :2]) < HALF - 3 * LATTICE).all(axis=1)]
     valence = np.bincount(F.ravel(), minlength=len(X))[inner]
     assert (valence == 4).sum() > 0.2 * len(inner)      # the irregular boundary is there
-    exact = E * D / H * 1e6
+    exact = gpa_to_kpa(E * D / H)
     np.testing.assert_allclose(p_kpa[inner], exact, rtol=0.03)
-    area = tributary_area(X, F)[inner]
-    assert area.max() > 2 * area.min()                 # the nodes' areas do differ
+    assert area[inner].max() > 2 * area[inner].min()                 # the nodes' areas do differ
